@@ -1,0 +1,208 @@
+"""Command line of the package: one subcommand per workflow step.
+
+This module only parses arguments and calls the stage modules; each Snakemake rule
+calls exactly one subcommand. Imports are lazy so that `krocktrav --help` is fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _terrain(a):
+    from . import terrain
+
+    terrain.build(a.spec, a.height_scale, a.out, a.preview)
+
+
+def _contact_sheet(a):
+    from . import terrain
+
+    terrain.contact_sheet(a.inputs, a.out)
+
+
+def _render_robot(a):
+    from . import render
+
+    render.render_walk(a.urdf, a.gait, a.seconds, a.out_dir, a.fps)
+
+
+def _simulate(a):
+    from . import config, simulate
+
+    cfg = config.load(a.config)
+    simulate.run_job(cfg, a.map, a.heightmap, a.seed, a.out)
+
+
+def _logs(a):
+    from . import logs
+
+    logs.mcap_to_parquet(a.mcap, a.out)
+
+
+def _advancement(a):
+    from . import advancement, config
+
+    cfg = config.load(a.config)
+    advancement.run(cfg, a.logs, a.heightmap, a.out, a.drops)
+
+
+def _calibrate(a):
+    from . import advancement, config
+
+    cfg = config.load(a.config)
+    advancement.calibrate(cfg, a.logs, a.out)
+
+
+def _patches(a):
+    from . import config, patches
+
+    cfg = config.load(a.config)
+    patches.run(cfg, a.heightmap, a.advancement, a.calibration, a.out_dir)
+
+
+def _dataset(a):
+    from . import config, dataset
+
+    cfg = config.load(a.config)
+    dataset.build(cfg, a.patches, a.out_dir)
+
+
+def _mlflow_init(a):
+    from . import config, tracking
+
+    cfg = config.load(a.config)
+    tracking.init_study(cfg, a.out)
+
+
+def _train(a):
+    from . import config, train
+
+    cfg = config.load(a.config)
+    train.run(cfg, a.point, a.dataset, a.study, a.out_dir)
+
+
+def _select(a):
+    from . import config, evaluate
+
+    cfg = config.load(a.config)
+    evaluate.select(cfg, a.models, a.out)
+
+
+def _evaluate(a):
+    from . import config, evaluate
+
+    cfg = config.load(a.config)
+    evaluate.run(cfg, a.selected, a.dataset, a.test_map, a.study, a.out)
+
+
+def _check_config(a):
+    from . import config
+
+    config.load(a.config)
+    print(f"{a.config}: valid")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="krocktrav", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def cmd(name, func, help):
+        s = sub.add_parser(name, help=help)
+        s.set_defaults(func=func)
+        return s
+
+    s = cmd("check-config", _check_config, "validate a config against the schema")
+    s.add_argument("--config", required=True)
+
+    s = cmd("terrain", _terrain, "generate one map from its spec")
+    s.add_argument("--spec", required=True)
+    s.add_argument("--height-scale", type=float, default=1.0)
+    s.add_argument("--out", required=True, help="heights .npy (a .json sidecar is written beside)")
+    s.add_argument("--preview", required=True, help="hillshade PNG")
+
+    s = cmd("contact-sheet", _contact_sheet, "one picture of all maps")
+    s.add_argument("--inputs", nargs="+", required=True, help="heights .npy files")
+    s.add_argument("--out", required=True)
+
+    s = cmd("render-robot", _render_robot, "render Krock walking to PNG frames and a GIF")
+    s.add_argument("--urdf", default="robots/krock/krock.urdf")
+    s.add_argument("--gait", default="normal")
+    s.add_argument("--seconds", type=float, default=4.0)
+    s.add_argument("--fps", type=float, default=10.0)
+    s.add_argument("--out-dir", required=True)
+
+    s = cmd("simulate", _simulate, "run the episodes of one (map, seed) job to MCAP")
+    s.add_argument("--config", required=True)
+    s.add_argument("--map", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--seed", type=int, required=True)
+    s.add_argument("--out", required=True)
+
+    s = cmd("logs", _logs, "convert one MCAP to Parquet")
+    s.add_argument("--mcap", required=True)
+    s.add_argument("--out", required=True)
+
+    s = cmd("advancement", _advancement, "clean a log and compute advancement")
+    s.add_argument("--config", required=True)
+    s.add_argument("--logs", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--out", required=True)
+    s.add_argument("--drops", required=True, help="JSON of dropped rows by reason")
+
+    s = cmd("calibrate", _calibrate, "flat-ground advancement per window")
+    s.add_argument("--config", required=True)
+    s.add_argument("--logs", nargs="+", required=True)
+    s.add_argument("--out", required=True)
+
+    s = cmd("patches", _patches, "cut labelled oriented patches of one map")
+    s.add_argument("--config", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--advancement", nargs="+", required=True)
+    s.add_argument("--calibration", required=True)
+    s.add_argument("--out-dir", required=True)
+
+    s = cmd("dataset", _dataset, "assemble train / validation / test sets")
+    s.add_argument("--config", required=True)
+    s.add_argument("--patches", nargs="+", required=True, help="patch folders, one per map")
+    s.add_argument("--out-dir", required=True)
+
+    s = cmd("mlflow-init", _mlflow_init, "create the MLflow store, experiment and study run")
+    s.add_argument("--config", required=True)
+    s.add_argument("--out", required=True)
+
+    s = cmd("train", _train, "train one sweep point")
+    s.add_argument("--config", required=True)
+    s.add_argument("--point", type=int, required=True)
+    s.add_argument("--dataset", required=True)
+    s.add_argument("--study", required=True)
+    s.add_argument("--out-dir", required=True)
+
+    s = cmd("select", _select, "choose the sweep point by validation AUC")
+    s.add_argument("--config", required=True)
+    s.add_argument("--models", nargs="+", required=True, help="metrics.json of each point")
+    s.add_argument("--out", required=True)
+
+    s = cmd("evaluate", _evaluate, "evaluate the chosen model on one test map")
+    s.add_argument("--config", required=True)
+    s.add_argument("--selected", required=True)
+    s.add_argument("--dataset", required=True)
+    s.add_argument("--test-map", required=True)
+    s.add_argument("--study", required=True)
+    s.add_argument("--out", required=True)
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (ValueError, FileNotFoundError) as e:
+        # Bad input: one clear line naming the file or key, no traceback.
+        print(f"krocktrav {args.command}: error: {e}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

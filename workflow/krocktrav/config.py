@@ -1,0 +1,75 @@
+"""Load the study config and check it against workflow/schemas/config.schema.yaml."""
+
+from __future__ import annotations
+
+import copy
+import os
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+SCHEMA_PATH = Path(__file__).resolve().parent.parent / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """The config is wrong; the message names the key and what was expected."""
+
+
+def _schema() -> dict:
+    return yaml.safe_load(SCHEMA_PATH.read_text())
+
+
+def _fill_defaults(instance: Any, schema: dict) -> None:
+    """Fill `default`s of object properties, recursively (jsonschema does not)."""
+    if not isinstance(instance, dict):
+        return
+    for key, sub in schema.get("properties", {}).items():
+        if key not in instance and "default" in sub:
+            instance[key] = copy.deepcopy(sub["default"])
+        if key in instance:
+            _fill_defaults(instance[key], sub)
+            if isinstance(instance[key], list) and "items" in sub:
+                for item in instance[key]:
+                    _fill_defaults(item, sub["items"])
+
+
+def _key(error: jsonschema.ValidationError) -> str:
+    path = ".".join(str(p) for p in error.absolute_path)
+    if error.validator == "additionalProperties":
+        extra = sorted(set(error.instance) - set(error.schema.get("properties", {})))
+        path = ".".join(filter(None, [path, *extra]))
+        return f"unknown key '{path}'"
+    if error.validator == "required":
+        return f"key '{path or '<top>'}'"
+    return f"key '{path}'"
+
+
+def validate(config: dict, source: str = "config") -> dict:
+    """Return a copy of `config` with defaults filled; raise ConfigError naming the key."""
+    config = copy.deepcopy(config)
+    schema = _schema()
+    # Check before filling defaults so that messages refer to what the user wrote.
+    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(config),
+                    key=lambda e: list(map(str, e.absolute_path)))
+    if errors:
+        lines = [f"{source}: {_key(e)}: {e.message}" for e in errors]
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines))
+    _fill_defaults(config, schema)
+    return config
+
+
+def load(path: str | os.PathLike) -> dict:
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML: {e}") from e
+    return validate(raw, str(path))
+
+
+def sweep_points(config: dict) -> list[dict]:
+    """The training hyperparameters of each sweep point: the defaults, overridden."""
+    base = {k: v for k, v in config["train"].items() if k != "sweep"}
+    return [{**base, **point} for point in config["train"]["sweep"]]

@@ -1,0 +1,117 @@
+"""The one terrain array type shared by the maps, the simulator and the patch cutter.
+
+Heights are float32 metres in an array indexed ``heights[row, col]`` where the row
+runs along +y and the column along +x. Sample (row j, col i) sits at world
+``x = origin[0] + i * resolution``, ``y = origin[1] + j * resolution``.
+Each map carries its own size, resolution and origin; nothing assumes a square map.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .io import read_json, write_json, write_npy
+
+
+@dataclass
+class Heightmap:
+    heights: np.ndarray  # float32 metres, shape (ny, nx)
+    resolution: float  # metres per pixel
+    origin: tuple[float, float] = (0.0, 0.0)  # world (x, y) of sample [0, 0]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.heights = np.asarray(self.heights, dtype=np.float32)
+        if self.heights.ndim != 2 or min(self.heights.shape) < 2:
+            raise ValueError(f"heights must be a 2-D array of at least 2x2, got {self.heights.shape}")
+        if not np.isfinite(self.heights).all():
+            raise ValueError("heights contain NaN or infinite values")
+        if not (self.resolution > 0):
+            raise ValueError(f"resolution must be > 0 m/px, got {self.resolution}")
+        self.resolution = float(self.resolution)
+        self.origin = (float(self.origin[0]), float(self.origin[1]))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.heights.shape
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        """Extent (x, y) in metres between the first and last sample."""
+        ny, nx = self.heights.shape
+        return ((nx - 1) * self.resolution, (ny - 1) * self.resolution)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the sample centres."""
+        sx, sy = self.size_m
+        return (self.origin[0], self.origin[0] + sx, self.origin[1], self.origin[1] + sy)
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        xmin, xmax, ymin, ymax = self.bounds
+        return ((xmin + xmax) / 2, (ymin + ymax) / 2)
+
+    def to_pixel(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """World metres to fractional (col, row) pixel coordinates."""
+        return (
+            (np.asarray(x) - self.origin[0]) / self.resolution,
+            (np.asarray(y) - self.origin[1]) / self.resolution,
+        )
+
+    def height_at(self, x, y) -> np.ndarray:
+        """Bilinear height at world points (clamped to the map's edge)."""
+        c, r = self.to_pixel(x, y)
+        ny, nx = self.heights.shape
+        c = np.clip(c, 0, nx - 1)
+        r = np.clip(r, 0, ny - 1)
+        c0 = np.minimum(np.floor(c).astype(np.int64), nx - 2)
+        r0 = np.minimum(np.floor(r).astype(np.int64), ny - 2)
+        fc, fr = c - c0, r - r0
+        h = self.heights
+        top = h[r0, c0] * (1 - fc) + h[r0, c0 + 1] * fc
+        bottom = h[r0 + 1, c0] * (1 - fc) + h[r0 + 1, c0 + 1] * fc
+        return top * (1 - fr) + bottom * fr
+
+    def distance_to_edge(self, x, y) -> np.ndarray:
+        xmin, xmax, ymin, ymax = self.bounds
+        x, y = np.asarray(x), np.asarray(y)
+        return np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y])
+
+    # Files: <name>.npy holds the heights, <name>.json the resolution, origin and meta.
+    def save(self, npy_path: str | os.PathLike) -> None:
+        npy_path = Path(npy_path)
+        write_npy(npy_path, self.heights)
+        write_json(sidecar(npy_path), self.describe())
+
+    def describe(self) -> dict[str, Any]:
+        ny, nx = self.heights.shape
+        return {
+            "shape": [ny, nx],
+            "resolution_m": self.resolution,
+            "origin_m": list(self.origin),
+            "size_m": list(self.size_m),
+            "min_m": float(self.heights.min()),
+            "max_m": float(self.heights.max()),
+            "meta": self.meta,
+        }
+
+    @classmethod
+    def load(cls, npy_path: str | os.PathLike, mmap: bool = False) -> Heightmap:
+        npy_path = Path(npy_path)
+        if not npy_path.exists():
+            raise FileNotFoundError(f"heightmap {npy_path} does not exist")
+        info = read_json(sidecar(npy_path))
+        heights = np.load(npy_path, mmap_mode="r" if mmap else None)
+        if list(heights.shape) != info["shape"]:
+            raise ValueError(f"{npy_path}: shape {heights.shape} != {info['shape']} in its .json")
+        return cls(heights, info["resolution_m"], tuple(info["origin_m"]), info.get("meta", {}))
+
+
+def sidecar(npy_path: str | os.PathLike) -> Path:
+    return Path(npy_path).with_suffix(".json")

@@ -1,0 +1,138 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: krocktrav study configuration
+description: >
+  Every key of config.yaml. Unknown keys, wrong types and out-of-range values stop the
+  run before any job starts (krocktrav.config.validate). Defaults are filled in here.
+type: object
+additionalProperties: false
+required: [maps]
+properties:
+  maps_dir:
+    type: string
+    default: maps
+    description: folder of map specs (one YAML per map)
+  results:
+    type: string
+    default: results
+    description: folder for every output
+  maps:
+    type: object
+    additionalProperties: false
+    required: [train, test]
+    description: roles of the maps, as lists of glob patterns over map names
+    properties:
+      train: {type: array, items: {type: string}, minItems: 1}
+      validation:
+        type: array
+        items: {type: string}
+        default: []
+        description: training-family maps held out for validation (dataset.validation.by = maps)
+      test: {type: array, items: {type: string}, minItems: 1}
+      calibration: {type: string, default: flat, description: the flat calibration map}
+  robot:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      urdf: {type: string, default: robots/krock/krock.urdf}
+      gait: {type: string, enum: [low, normal, high], default: normal}
+  simulation:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      seeds:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 1
+        default: [0]
+        description: one simulation job per map and seed
+      calibration_seeds:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 1
+        default: [0]
+      episodes_per_job: {type: integer, minimum: 1, default: 10}
+      episode_s: {type: number, exclusiveMinimum: 0, default: 10.0, description: simulated seconds per episode}
+      pose_rate_hz: {type: number, exclusiveMinimum: 0, maximum: 240, default: 50}
+      spawn: {type: string, enum: [random, flat], default: random}
+      drop_height_m: {type: number, minimum: 0, maximum: 1, default: 0.05}
+      settle_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds standing still after the drop}
+      edge_margin_m: {type: number, minimum: 0, default: 0.44}
+      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0}
+  cleaning:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      drop_first_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds dropped at each episode start (settle)}
+      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0}
+      edge_margin_m: {type: number, minimum: 0, default: 0.44}
+  advancement:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      window_s: {type: number, exclusiveMinimum: 0, default: 2.0, description: simulated seconds}
+  patches:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      rate_hz: {type: number, exclusiveMinimum: 0, default: 10, description: poses per simulated second kept as samples}
+      threshold_m:
+        type: [number, "null"]
+        default: null
+        description: traversable iff advancement > threshold; null derives it from calibration
+      threshold_fraction:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.28
+        description: threshold = fraction x calibrated flat-ground advancement (0.20 m of 0.71 m in the reference)
+      fill_m: {type: number, default: 0.0, description: height (relative) given to pixels outside the map}
+  dataset:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      validation_by: {type: string, enum: [maps, runs], default: runs}
+      validation_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.1}
+      seed: {type: integer, minimum: 0, default: 0}
+  train:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      model: {type: string, default: microresnet}
+      epochs: {type: integer, minimum: 1, default: 10}
+      batch_size: {type: integer, minimum: 1, default: 128}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.001}
+      weight_decay: {type: number, minimum: 0, default: 0.0}
+      seed: {type: integer, minimum: 0, default: 0}
+      threads: {type: integer, minimum: 1, default: 2}
+      sweep:
+        type: array
+        minItems: 1
+        default: [{}]
+        description: each point overrides the keys above for one training job
+        items:
+          type: object
+          additionalProperties: false
+          properties:
+            model: {type: string}
+            epochs: {type: integer, minimum: 1}
+            batch_size: {type: integer, minimum: 1}
+            lr: {type: number, exclusiveMinimum: 0}
+            weight_decay: {type: number, minimum: 0}
+            seed: {type: integer, minimum: 0}
+  mlflow:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      experiment: {type: string, minLength: 1, default: krock-traversability}
+      tracking_uri:
+        type: [string, "null"]
+        default: null
+        description: null = a SQLite store at <results>/mlflow.db
