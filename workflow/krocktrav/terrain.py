@@ -141,3 +141,16 @@ def hillshade(hm: Heightmap, azimuth_deg: float = 315.0, altitude_deg: float = 4
     az, alt = np.radians(azimuth_deg), np.radians(altitude_deg)
     shade = np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect)
     return (np.clip(shade, 0, 1) * 255).astype(np.uint8)[::-1]
+
+
+def build(spec_path: str, height_scale: float, out_npy: str, preview_png: str) -> Heightmap:
+    """Generate one map, save heights + sidecar and a hillshade preview, atomically."""
+    from .io import atomic_path
+
+    hm = generate(spec_path, height_scale)
+    hm.save(out_npy)
+    with atomic_path(preview_png) as tmp:
+        if not cv2.imwrite(str(tmp) + ".png", hillshade(hm)):
+            raise OSError(f"could not write preview {preview_png}")
+        os.replace(str(tmp) + ".png", tmp)
+    return hm
