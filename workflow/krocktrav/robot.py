@@ -1,0 +1,269 @@
+"""Krock in PyBullet: physics settings, measured body geometry and a walking controller.
+
+The rest of the pipeline sees only `configure_physics`, `body_geometry` and `Krock`
+(reset at a pose, hold, step, read pose); joint names stay inside this module.
+
+Gait: a lateral-sequence walk (LH, LF, RH, RF a quarter cycle apart, duty factor 0.75)
+at 0.8 Hz. Each foot follows a path in its girdle's frame (straight back in stance, a
+lifted arc forward in swing) that closed-form inverse kinematics turns into pitch, yaw
+and knee angles (the roll joint is redundant for a point foot and stays at 0). The two
+spine joints run a yaw wave phased so that each girdle swings its stance shoulder back,
+which lengthens the stride as in a salamander. Stride and spine amplitude ramp in over
+the first stride, and a small heading correction lengthens one side's strides.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+PHYSICS_DT = 1.0 / 200.0
+CONTROL_EVERY = 2  # physics steps per controller update (100 Hz)
+SOLVER_ITERATIONS = 20
+
+UPPER = 0.147
+LOWER = 0.132
+FOOT_R = 0.02
+STRIDE_HZ = 0.8
+DUTY = 0.75
+LEGS = ("lf", "rf", "lh", "rh")
+# Lateral-sequence walk: phase offset of each leg's stance start.
+LEG_OFFSET = {"lh": 0.0, "lf": 0.25, "rh": 0.5, "rf": 0.75}
+SIDE = {"lf": 1.0, "rf": -1.0, "lh": 1.0, "rh": -1.0}
+
+# Body height configurations: foot depth below the hip (m), foot lateral offset from
+# the hip (m), stride length in the girdle frame (m), swing lift (m), spine amplitude (rad).
+GAITS: dict[str, dict[str, float]] = {
+    "low": {"depth": 0.09, "lateral": 0.19, "stride": 0.16, "lift": 0.05, "spine": 0.35},
+    "normal": {"depth": 0.17, "lateral": 0.15, "stride": 0.16, "lift": 0.05, "spine": 0.35},
+    "high": {"depth": 0.20, "lateral": 0.11, "stride": 0.16, "lift": 0.05, "spine": 0.35},
+}
+SPINE_PHASE = 0.0  # extra phase (cycles) of the spine wave, tuned on flat ground
+HEADING_GAIN = 1.0  # stride change per radian of heading error
+MAX_FORCE = 8.0  # N*m, servo torque
+MAX_VELOCITY = 6.6  # rad/s, servo no-load speed
+
+DEFAULT_URDF = "robots/krock/krock.urdf"
+BODY_LINKS = ("front_girdle", "head", "trunk", "hind_girdle")
+
+
+def _resolve(urdf_path: str | Path) -> str:
+    p = Path(urdf_path)
+    if not p.is_absolute() and not p.exists():
+        # Fall back to the repository copy so the package works from any directory.
+        repo = Path(__file__).resolve().parents[2] / p
+        if repo.exists():
+            p = repo
+    return str(p)
+
+
+def configure_physics(client) -> dict:
+    """Set gravity, timestep and solver on a BulletClient; return the settings."""
+    settings = {
+        "gravity": [0.0, 0.0, -9.81],
+        "timestep_s": PHYSICS_DT,
+        "num_solver_iterations": SOLVER_ITERATIONS,
+        "num_sub_steps": 0,
+        "deterministic_overlapping_pairs": 1,
+        "control_period_s": PHYSICS_DT * CONTROL_EVERY,
+        "stride_hz": STRIDE_HZ,
+    }
+    client.setGravity(*settings["gravity"])
+    client.setPhysicsEngineParameter(
+        fixedTimeStep=PHYSICS_DT,
+        numSolverIterations=SOLVER_ITERATIONS,
+        numSubSteps=0,
+        deterministicOverlappingPairs=1,
+    )
+    return settings
+
+
+def body_geometry(urdf_path: str | Path = DEFAULT_URDF) -> dict:
+    """Body extents measured by loading the URDF at its zero pose (spine straight).
+
+    length_m: head tip to the hind end of the hind girdle; head_offset_m: head tip ahead
+    of the pose reference point (the front girdle's frame origin).
+    """
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
+
+    c = BulletClient(pybullet.DIRECT)
+    try:
+        body = c.loadURDF(_resolve(urdf_path), [0, 0, 1], flags=c.URDF_USE_INERTIA_FROM_FILE)
+        names = {c.getJointInfo(body, j)[12].decode(): j for j in range(c.getNumJoints(body))}
+        names[c.getBodyInfo(body)[0].decode()] = -1
+        boxes = {n: c.getAABB(body, names[n]) for n in BODY_LINKS}
+        lo = np.min([b[0] for b in boxes.values()], axis=0)
+        hi = np.max([b[1] for b in boxes.values()], axis=0)
+        mass = sum(c.getDynamicsInfo(body, j)[0] for j in range(-1, c.getNumJoints(body)))
+        ref_x = 0.0  # base frame origin at x = 0
+        return {
+            "length_m": float(hi[0] - lo[0]),
+            "head_offset_m": float(hi[0] - ref_x),
+            "tail_offset_m": float(ref_x - lo[0]),
+            "body_width_m": float(hi[1] - lo[1]),
+            "body_thickness_m": float(hi[2] - lo[2]),
+            "mass_kg": float(mass),
+            "num_joints": int(
+                sum(
+                    c.getJointInfo(body, j)[2] != c.JOINT_FIXED for j in range(c.getNumJoints(body))
+                )
+            ),
+        }
+    finally:
+        c.disconnect()
+
+
+def leg_ik(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Pitch, yaw, knee angles (rows) that put a left foot at (x, y, z) from its hip.
+
+    Zero pose: upper leg along +y, lower leg straight down. foot = Rx(p) Rz(q) [(0, L1, 0)
+    + Rx(k) (0, 0, -L2)]; right legs use mirrored axes, so the same angles mirror them.
+    """
+    d2 = x * x + y * y + z * z
+    sk = np.clip((d2 - UPPER**2 - LOWER**2) / (2 * UPPER * LOWER), -1.0, 1.0)
+    k = np.arcsin(sk)
+    a = UPPER + LOWER * sk
+    b = -LOWER * np.cos(k)
+    q = np.arcsin(np.clip(-x / a, -1.0, 1.0))
+    c = a * np.cos(q)
+    p = np.arctan2(z, y) - np.arctan2(b, c)
+    return np.stack([p, q, k])
+
+
+def _smooth(u: np.ndarray) -> np.ndarray:
+    return 0.5 - 0.5 * np.cos(np.pi * u)
+
+
+class Krock:
+    """The Krock robot in one BulletClient with its gait controller."""
+
+    def __init__(self, client, urdf_path: str | Path = DEFAULT_URDF, gait: str = "normal"):
+        if gait not in GAITS:
+            raise ValueError(f"gait must be one of {sorted(GAITS)}, got {gait!r}")
+        self.client = client
+        self.gait = gait
+        self.params = dict(GAITS[gait])
+        self.body = client.loadURDF(
+            _resolve(urdf_path), [0, 0, 1], flags=client.URDF_USE_INERTIA_FROM_FILE
+        )
+        n = client.getNumJoints(self.body)
+        info = [client.getJointInfo(self.body, j) for j in range(n)]
+        idx = {i[1].decode(): i[0] for i in info}
+        self.link_index = {i[12].decode(): i[0] for i in info}
+        self.joint_names = [i[1].decode() for i in info if i[2] != client.JOINT_FIXED]
+        self.joint_ids = [idx[nm] for nm in self.joint_names]
+        col = {nm: k for k, nm in enumerate(self.joint_names)}
+        # Column of each leg joint in the command vector, shape (3 angles, 4 legs).
+        self._leg_cols = np.array(
+            [[col[f"{leg}_{j}"] for leg in LEGS] for j in ("pitch", "yaw", "knee")]
+        )
+        self._spine_cols = (col["spine_front"], col["spine_hind"])
+        self._trunk = self.link_index["trunk"]
+        self._offsets = np.array([LEG_OFFSET[leg] for leg in LEGS])
+        self._side = np.array([SIDE[leg] for leg in LEGS])
+        self._front = np.array([leg.endswith("f") for leg in LEGS])
+        for j in range(-1, n):
+            client.changeDynamics(self.body, j, linearDamping=0.0, angularDamping=0.0)
+        self.standing_height_m = float(self.params["depth"] + FOOT_R)
+        self._stand = self._targets(0.0, 0.0, 0.0)
+        self.t = 0.0
+        self._steps = 0
+        self._yaw0 = 0.0
+        self._heading_err = 0.0
+
+    # -- controller -----------------------------------------------------------------
+    def _targets(self, t: float, amp: float, turn: float) -> np.ndarray:
+        """Joint targets at gait time t with stride/spine amplitude `amp` in [0, 1]."""
+        pr = self.params
+        s = np.mod(STRIDE_HZ * t - self._offsets, 1.0)
+        stance = s < DUTY
+        u_st = s / DUTY
+        u_sw = (s - DUTY) / (1 - DUTY)
+        # Heading correction: the side to turn away from takes longer strides.
+        stride = pr["stride"] * amp * (1.0 + np.clip(turn, -0.3, 0.3) * self._side)
+        x = np.where(stance, (0.5 - u_st) * stride, (_smooth(u_sw) - 0.5) * stride)
+        lift = np.where(stance, 0.0, pr["lift"] * np.sin(np.pi * np.clip(u_sw, 0, 1))) * amp
+        y = np.full(4, pr["lateral"])
+        z = -pr["depth"] + lift
+        ang = leg_ik(x, y, z)
+        q = np.zeros(len(self.joint_names))
+        q[self._leg_cols] = ang
+        # Spine: girdle yaw relative to the trunk peaks in speed mid-stance of its left leg.
+        ph = 2 * np.pi * (STRIDE_HZ * t - DUTY / 2 + SPINE_PHASE)
+        a = pr["spine"] * amp
+        q[self._spine_cols[0]] = -a * math.sin(ph - 2 * np.pi * LEG_OFFSET["lf"])
+        q[self._spine_cols[1]] = a * math.sin(ph - 2 * np.pi * LEG_OFFSET["lh"])
+        return q
+
+    def _command(self, q: np.ndarray) -> None:
+        c = self.client
+        c.setJointMotorControlArray(
+            self.body,
+            self.joint_ids,
+            c.POSITION_CONTROL,
+            targetPositions=q.tolist(),
+            forces=[MAX_FORCE] * len(q),
+        )
+
+    def _heading(self) -> float:
+        """Yaw of the trunk (the spine wave swings the girdles, the trunk much less)."""
+        c = self.client
+        orn = c.getLinkState(self.body, self._trunk)[1]
+        return float(c.getEulerFromQuaternion(orn)[2])
+
+    # -- interface ------------------------------------------------------------------
+    def reset(self, x: float, y: float, yaw: float, z: float) -> None:
+        c = self.client
+        c.resetBasePositionAndOrientation(
+            self.body, [x, y, z], c.getQuaternionFromEuler([0.0, 0.0, yaw])
+        )
+        c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+        for j, q in zip(self.joint_ids, self._stand, strict=True):
+            c.resetJointState(self.body, j, float(q), 0.0)
+        self._command(self._stand)
+        self.t = 0.0
+        self._steps = 0
+        self._yaw0 = float(yaw)
+        self._heading_err = 0.0
+
+    def _advance(self, seconds: float, walk: bool) -> None:
+        n = int(round(seconds / PHYSICS_DT))
+        if abs(n * PHYSICS_DT - seconds) > 1e-9:
+            raise ValueError(f"{seconds} s is not a multiple of the {PHYSICS_DT} s timestep")
+        c = self.client
+        period = 1.0 / STRIDE_HZ
+        for _ in range(n):
+            if self._steps % CONTROL_EVERY == 0:
+                if walk:
+                    err = (self._heading() - self._yaw0 + np.pi) % (2 * np.pi) - np.pi
+                    self._heading_err += (err - self._heading_err) * 0.1
+                    amp = _smooth(np.clip(self.t / period, 0.0, 1.0))
+                    t_cmd = self.t + PHYSICS_DT * CONTROL_EVERY
+                    self._command(self._targets(t_cmd, amp, HEADING_GAIN * self._heading_err))
+                else:
+                    self._command(self._stand)
+            c.stepSimulation()
+            self._steps += 1
+            if walk:
+                self.t += PHYSICS_DT
+
+    def hold(self, seconds: float) -> None:
+        self._advance(seconds, walk=False)
+
+    def step(self, seconds: float) -> None:
+        self._advance(seconds, walk=True)
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        pos, orn = self.client.getBasePositionAndOrientation(self.body)
+        return np.array(pos), np.array(orn)
+
+    def joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        st = self.client.getJointStates(self.body, self.joint_ids)
+        return (
+            list(self.joint_names),
+            np.array([s[0] for s in st]),
+            np.array([s[1] for s in st]),
+        )
