@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 PHYSICS_DT = 1.0 / 200.0
-CONTROL_EVERY = 2  # physics steps per controller update (100 Hz)
-SOLVER_ITERATIONS = 20
+CONTROL_EVERY = 4  # physics steps per controller update (50 Hz)
+SOLVER_ITERATIONS = 10
 
 UPPER = 0.147
 LOWER = 0.132
@@ -36,12 +36,15 @@ SIDE = {"lf": 1.0, "rf": -1.0, "lh": 1.0, "rh": -1.0}
 # Body height configurations: foot depth below the hip (m), foot lateral offset from
 # the hip (m), stride length in the girdle frame (m), swing lift (m), spine amplitude (rad).
 GAITS: dict[str, dict[str, float]] = {
-    "low": {"depth": 0.09, "lateral": 0.19, "stride": 0.16, "lift": 0.05, "spine": 0.35},
-    "normal": {"depth": 0.17, "lateral": 0.15, "stride": 0.16, "lift": 0.05, "spine": 0.35},
-    "high": {"depth": 0.20, "lateral": 0.11, "stride": 0.16, "lift": 0.05, "spine": 0.35},
+    "low": {"depth": 0.09, "lateral": 0.19, "stride": 0.18, "lift": 0.05, "spine": 0.42},
+    "normal": {"depth": 0.17, "lateral": 0.15, "stride": 0.18, "lift": 0.05, "spine": 0.42},
+    "high": {"depth": 0.20, "lateral": 0.11, "stride": 0.18, "lift": 0.05, "spine": 0.42},
 }
 SPINE_PHASE = 0.0  # extra phase (cycles) of the spine wave, tuned on flat ground
 HEADING_GAIN = 1.0  # stride change per radian of heading error
+HEADING_KI = 0.5  # stride change per radian-second of heading error
+TURN_MAX = 0.3  # largest relative stride change for steering
+HEADING_TAU = 0.3  # s, low-pass of the heading error
 MAX_FORCE = 8.0  # N*m, servo torque
 MAX_VELOCITY = 6.6  # rad/s, servo no-load speed
 
@@ -161,7 +164,7 @@ class Krock:
             [[col[f"{leg}_{j}"] for leg in LEGS] for j in ("pitch", "yaw", "knee")]
         )
         self._spine_cols = (col["spine_front"], col["spine_hind"])
-        self._trunk = self.link_index["trunk"]
+        self._hind = self.link_index["hind_girdle"]
         self._offsets = np.array([LEG_OFFSET[leg] for leg in LEGS])
         self._side = np.array([SIDE[leg] for leg in LEGS])
         self._front = np.array([leg.endswith("f") for leg in LEGS])
@@ -169,10 +172,12 @@ class Krock:
             client.changeDynamics(self.body, j, linearDamping=0.0, angularDamping=0.0)
         self.standing_height_m = float(self.params["depth"] + FOOT_R)
         self._stand = self._targets(0.0, 0.0, 0.0)
-        self.t = 0.0
+        self._q_cmd = self._stand.copy()
+        self._walk_steps = 0
         self._steps = 0
         self._yaw0 = 0.0
         self._heading_err = 0.0
+        self._heading_int = 0.0
 
     # -- controller -----------------------------------------------------------------
     def _targets(self, t: float, amp: float, turn: float) -> np.ndarray:
@@ -183,7 +188,7 @@ class Krock:
         u_st = s / DUTY
         u_sw = (s - DUTY) / (1 - DUTY)
         # Heading correction: the side to turn away from takes longer strides.
-        stride = pr["stride"] * amp * (1.0 + np.clip(turn, -0.3, 0.3) * self._side)
+        stride = pr["stride"] * amp * (1.0 + np.clip(turn, -TURN_MAX, TURN_MAX) * self._side)
         x = np.where(stance, (0.5 - u_st) * stride, (_smooth(u_sw) - 0.5) * stride)
         lift = np.where(stance, 0.0, pr["lift"] * np.sin(np.pi * np.clip(u_sw, 0, 1))) * amp
         y = np.full(4, pr["lateral"])
@@ -209,10 +214,12 @@ class Krock:
         )
 
     def _heading(self) -> float:
-        """Yaw of the trunk (the spine wave swings the girdles, the trunk much less)."""
+        """Yaw of the hind-to-front girdle line: the spine wave swings each girdle by tens
+        of degrees, this line much less."""
         c = self.client
-        orn = c.getLinkState(self.body, self._trunk)[1]
-        return float(c.getEulerFromQuaternion(orn)[2])
+        front = c.getBasePositionAndOrientation(self.body)[0]
+        hind = c.getLinkState(self.body, self._hind)[0]
+        return math.atan2(front[1] - hind[1], front[0] - hind[0])
 
     # -- interface ------------------------------------------------------------------
     def reset(self, x: float, y: float, yaw: float, z: float) -> None:
@@ -223,32 +230,53 @@ class Krock:
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         for j, q in zip(self.joint_ids, self._stand, strict=True):
             c.resetJointState(self.body, j, float(q), 0.0)
-        self._command(self._stand)
-        self.t = 0.0
+        self._q_cmd = self._stand.copy()
+        self._command(self._q_cmd)
+        self._walk_steps = 0
         self._steps = 0
         self._yaw0 = float(yaw)
         self._heading_err = 0.0
+        self._heading_int = 0.0
 
     def _advance(self, seconds: float, walk: bool) -> None:
         n = int(round(seconds / PHYSICS_DT))
-        if abs(n * PHYSICS_DT - seconds) > 1e-9:
+        if n < 0 or abs(n * PHYSICS_DT - seconds) > 1e-9:
             raise ValueError(f"{seconds} s is not a multiple of the {PHYSICS_DT} s timestep")
         c = self.client
-        period = 1.0 / STRIDE_HZ
+        dtc = PHYSICS_DT * CONTROL_EVERY
+        max_dq = MAX_VELOCITY * dtc
         for _ in range(n):
             if self._steps % CONTROL_EVERY == 0:
                 if walk:
+                    t = self._walk_steps * PHYSICS_DT
                     err = (self._heading() - self._yaw0 + np.pi) % (2 * np.pi) - np.pi
-                    self._heading_err += (err - self._heading_err) * 0.1
-                    amp = _smooth(np.clip(self.t / period, 0.0, 1.0))
-                    t_cmd = self.t + PHYSICS_DT * CONTROL_EVERY
-                    self._command(self._targets(t_cmd, amp, HEADING_GAIN * self._heading_err))
+                    # PI on heading: the gait's left/right asymmetry is a steady bias.
+                    self._heading_err += (err - self._heading_err) * dtc / HEADING_TAU
+                    self._heading_int = float(
+                        np.clip(
+                            self._heading_int + err * dtc,
+                            -TURN_MAX / HEADING_KI,
+                            TURN_MAX / HEADING_KI,
+                        )
+                    )
+                    turn = HEADING_GAIN * self._heading_err + HEADING_KI * self._heading_int
+                    amp = _smooth(np.clip(t * STRIDE_HZ, 0.0, 1.0))
+                    target = self._targets(t + dtc, amp, turn)
                 else:
-                    self._command(self._stand)
+                    target = self._stand
+                # PyBullet's array motor call ignores velocity limits: rate-limit the
+                # targets to the servo's speed instead.
+                self._q_cmd = self._q_cmd + np.clip(target - self._q_cmd, -max_dq, max_dq)
+                self._command(self._q_cmd)
             c.stepSimulation()
             self._steps += 1
             if walk:
-                self.t += PHYSICS_DT
+                self._walk_steps += 1
+
+    @property
+    def t(self) -> float:
+        """Gait clock (s): simulated walking time since the last reset."""
+        return self._walk_steps * PHYSICS_DT
 
     def hold(self, seconds: float) -> None:
         self._advance(seconds, walk=False)
