@@ -52,7 +52,7 @@ def _calibrate(a):
     from . import advancement, config
 
     cfg = config.load(a.config)
-    advancement.calibrate(cfg, a.logs, a.out)
+    advancement.calibrate(cfg, a.logs, a.heightmap, a.out)
 
 
 def _patches(a):
@@ -77,10 +77,11 @@ def _mlflow_init(a):
 
 
 def _train(a):
-    from . import config, train
+    import json
 
-    cfg = config.load(a.config)
-    train.run(cfg, a.point, a.dataset, a.study, a.out_dir)
+    from . import train
+
+    train.run(json.loads(a.hp), a.point, a.threads, a.dataset, a.study, a.out_dir)
 
 
 def _select(a):
@@ -154,6 +155,7 @@ def parser() -> argparse.ArgumentParser:
     s = cmd("calibrate", _calibrate, "flat-ground advancement per window")
     s.add_argument("--config", required=True)
     s.add_argument("--logs", nargs="+", required=True)
+    s.add_argument("--heightmap", required=True, help="the flat map's heights .npy")
     s.add_argument("--out", required=True)
 
     s = cmd("patches", _patches, "cut labelled oriented patches of one map")
@@ -173,8 +175,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True)
 
     s = cmd("train", _train, "train one sweep point")
-    s.add_argument("--config", required=True)
-    s.add_argument("--point", type=int, required=True)
+    s.add_argument("--hp", required=True, help="JSON of the point's hyperparameters")
+    s.add_argument("--point", type=int, required=True, help="the point's index, for names")
+    s.add_argument("--threads", type=int, default=2)
     s.add_argument("--dataset", required=True)
     s.add_argument("--study", required=True)
     s.add_argument("--out-dir", required=True)

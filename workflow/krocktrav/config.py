@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import os
 from pathlib import Path
 from typing import Any
@@ -46,10 +47,14 @@ def _key(error: jsonschema.ValidationError) -> str:
     return f"key '{path}'"
 
 
-def validate(config: dict, source: str = "config") -> dict:
-    """Return a copy of `config` with defaults filled; raise ConfigError naming the key."""
+def validate(config: dict, source: str = "config", partial: bool = False) -> dict:
+    """Return a copy of `config` with defaults filled; raise ConfigError naming the key.
+
+    `partial` accepts a subset of the sections (what a workflow rule passes to the CLI)."""
     config = copy.deepcopy(config)
     schema = _schema()
+    if partial:
+        schema["required"] = []
     # Check before filling defaults so that messages refer to what the user wrote.
     errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(config),
                     key=lambda e: list(map(str, e.absolute_path)))
@@ -61,7 +66,16 @@ def validate(config: dict, source: str = "config") -> dict:
 
 
 def load(path: str | os.PathLike) -> dict:
+    """A config from a YAML file, or from a JSON object of some sections (from a rule)."""
+    if isinstance(path, str) and path.lstrip().startswith("{"):
+        try:
+            raw = json.loads(path)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"--config: not a valid JSON object: {e}") from e
+        return validate(raw, "--config", partial=True)
     path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: config file does not exist")
     try:
         raw = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as e:

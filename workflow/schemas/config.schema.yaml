@@ -90,7 +90,8 @@ properties:
         exclusiveMaximum: 1
         default: 0.28
         description: threshold = fraction x calibrated flat-ground advancement (0.20 m of 0.71 m in the reference)
-      fill_m: {type: number, default: 0.0, description: height (relative) given to pixels outside the map}
+      fill_m: {type: number, default: 0.0, description: height (relative to the pose) given to pixels outside the map}
+      resolution_m: {type: number, exclusiveMinimum: 0, default: 0.02, description: patch pixel size; maps of any resolution are resampled to it}
   dataset:
     type: object
     additionalProperties: false

@@ -1,0 +1,21 @@
+# The whole study: terrains -> simulation -> logs -> advancement -> patches -> dataset
+# -> training sweep -> selection (validation only) -> evaluation on held-out maps.
+# Stages live in workflow/rules/, one file each; helpers in common.smk.
+
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/terrain.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/logs.smk"
+include: "workflow/rules/patches.smk"
+include: "workflow/rules/learn.smk"
+
+
+rule all:
+    input:
+        evaluations=expand(f"{R}/evaluation/{{map}}.json", map=ROLES["test"]),
+        contact_sheet=f"{R}/terrain/contact_sheet.png",
+    default_target: True

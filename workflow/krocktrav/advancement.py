@@ -1,0 +1,132 @@
+"""Cleaning and advancement of pose logs, and the flat-ground calibration.
+
+Advancement at time t over a window w (simulated seconds) is the displacement from t to
+t + w projected on the robot's heading at t: positive forward, negative backward.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .heightmap import Heightmap
+from .io import read_json, write_json, write_parquet
+
+DROP_REASONS = ("settle", "flipped", "edge", "window_past_end")
+
+
+def advancement(df: pd.DataFrame, window_s: float, rate_hz: float | None = None) -> np.ndarray:
+    """Signed advancement per row over `window_s`, NaN where t + window is not logged.
+
+    Rows are grouped by (map, seed, episode) where those columns exist; within an episode
+    the future pose is found by simulated time, not by row count.
+    """
+    keys = [k for k in ("map", "seed", "episode") if k in df.columns]
+    # One integer run id per episode; poses sorted by (run, t).
+    run = df.groupby(keys, sort=False, observed=True).ngroup().to_numpy() if keys else np.zeros(
+        len(df), np.int64)
+    t = df["t"].to_numpy()
+    order = np.lexsort((t, run))
+    run_s, t_s = run[order], t[order]
+    # Match t + w within half a sample period of the log's rate.
+    if rate_hz is None:
+        steps = np.diff(t_s)[np.diff(run_s) == 0]
+        rate_hz = 1.0 / np.median(steps) if len(steps) else 1.0
+    tol = 0.5 / rate_hz
+    # Searching on (run, t) as one key: offset each run far apart on the time axis.
+    span = (t_s.max() - t_s.min() + window_s + 1.0) if len(t_s) else 1.0
+    key = run_s * span + t_s
+    j = np.searchsorted(key, key + window_s - tol)
+    j_ok = j < len(key)
+    j = np.minimum(j, len(key) - 1)
+    ok = j_ok & (run_s[j] == run_s) & (np.abs(t_s[j] - (t_s + window_s)) <= tol)
+    x, y, yaw = (df[c].to_numpy()[order] for c in ("x", "y", "yaw"))
+    adv_s = (x[j] - x) * np.cos(yaw) + (y[j] - y) * np.sin(yaw)
+    adv_s[~ok] = np.nan
+    out = np.empty(len(df))
+    out[order] = adv_s
+    return out
+
+
+def clean(df: pd.DataFrame, hm_bounds: tuple[float, float, float, float], cleaning: dict,
+          window_s: float) -> tuple[pd.DataFrame, dict[str, int]]:
+    """Advancement plus the rows that survive cleaning, and the count dropped per reason.
+
+    Reasons, in the order applied: the settle period at each episode start; flipped poses;
+    everything from the first time the robot comes within the edge margin; rows whose
+    window reaches past the end of the episode.
+    """
+    df = df.copy()
+    df["advancement"] = advancement(df, window_s)
+    xmin, xmax, ymin, ymax = hm_bounds
+    x, y = df["x"].to_numpy(), df["y"].to_numpy()
+    edge_d = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y])
+    keys = [k for k in ("map", "seed", "episode") if k in df.columns]
+    near = pd.Series(edge_d < cleaning["edge_margin_m"], index=df.index)
+    after_edge = near.groupby([df[k] for k in keys], observed=True).cummax().to_numpy()
+    masks = {
+        "settle": df["t"].to_numpy() < cleaning["drop_first_s"],
+        "flipped": (np.abs(df["roll"].to_numpy()) > cleaning["max_tilt_rad"])
+        | (np.abs(df["pitch"].to_numpy()) > cleaning["max_tilt_rad"]),
+        "edge": after_edge,
+        "window_past_end": np.isnan(df["advancement"].to_numpy()),
+    }
+    keep = np.ones(len(df), bool)
+    drops = {"rows_in": int(len(df))}
+    for reason in DROP_REASONS:
+        drops[reason] = int((keep & masks[reason]).sum())
+        keep &= ~masks[reason]
+    drops["rows_out"] = int(keep.sum())
+    return df[keep].reset_index(drop=True), drops
+
+
+def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, drops_json: str):
+    df = pd.read_parquet(logs_parquet)
+    if df.empty:
+        raise ValueError(f"{logs_parquet}: log has no rows")
+    hm = Heightmap.load(heightmap_path, mmap=True)
+    cleaned, drops = clean(df, hm.bounds, cfg["cleaning"], cfg["advancement"]["window_s"])
+    # Keep what downstream stages need; joints stay in the log Parquet.
+    cols = ["map", "seed", "episode", "t", "x", "y", "z", "roll", "pitch", "yaw", "advancement"]
+    write_parquet(out_parquet, cleaned[cols])
+    write_json(drops_json, {"log": str(logs_parquet), "window_s": cfg["advancement"]["window_s"],
+                            **drops})
+
+
+CALIBRATION_WINDOWS_S = (1.0, 2.0, 3.0)
+
+
+def calibrate(cfg: dict, logs_parquets: list[str], heightmap_path: str, out_json: str) -> dict:
+    """Flat-ground advancement per window: the patch size and default threshold come from it."""
+    df = pd.concat([pd.read_parquet(p) for p in logs_parquets], ignore_index=True)
+    if df.empty:
+        raise ValueError(f"calibration logs {logs_parquets} have no rows")
+    bounds = Heightmap.load(heightmap_path, mmap=True).bounds
+    window = cfg["advancement"]["window_s"]
+    result = {"window_s": window, "logs": [str(p) for p in logs_parquets], "windows": {}}
+    for w in sorted({*CALIBRATION_WINDOWS_S, window}):
+        cleaned, _ = clean(df, bounds, cfg["cleaning"], w)
+        adv = cleaned["advancement"].to_numpy()
+        if len(adv) == 0:
+            raise ValueError(f"calibration: no clean samples for a {w} s window in {logs_parquets}")
+        result["windows"][f"{w:g}"] = {
+            "mean_m": float(adv.mean()),
+            "std_m": float(adv.std()),
+            "p99_m": float(np.percentile(adv, 99)),
+            "samples": int(len(adv)),
+        }
+    chosen = result["windows"][f"{window:g}"]
+    result["mean_advancement_m"] = chosen["mean_m"]
+    # A robust maximum: the patch must reach as far as the robot can go in one window.
+    result["max_advancement_m"] = chosen["p99_m"]
+    result["speed_m_s"] = chosen["mean_m"] / window
+    write_json(out_json, result)
+    return result
+
+
+def load_calibration(path: str) -> dict:
+    cal = read_json(path)
+    for key in ("window_s", "mean_advancement_m", "max_advancement_m"):
+        if key not in cal:
+            raise ValueError(f"{path}: calibration has no '{key}'")
+    return cal

@@ -1,0 +1,69 @@
+"""Model selection on validation data only, then one evaluation per test map."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics
+from .dataset import PatchSet
+from .io import atomic_path, read_json, write_json
+from .tracking import open_study
+
+
+def select(cfg: dict, metrics_jsons: list[str], out_json: str) -> dict:
+    """The sweep point with the best validation AUC; test sets are not read here."""
+    points = [read_json(p) for p in metrics_jsons]
+    scored = [p for p in points if not math.isnan(p["val_auc"])]
+    if not scored:
+        raise ValueError(f"no sweep point has a validation AUC ({metrics_jsons})")
+    best = max(scored, key=lambda p: (p["val_auc"], -p["point"]))
+    chosen = {"point": best["point"], "val_auc": best["val_auc"], "run_id": best["run_id"],
+              "model_path": best["model_path"], "hyperparameters": best["hyperparameters"],
+              "candidates": {p["point"]: p["val_auc"] for p in points}}
+    write_json(out_json, chosen)
+    return chosen
+
+
+def run(cfg: dict, selected_json: str, dataset_dir: str, test_map: str, study_json: str,
+        out_json: str) -> dict:
+    """Evaluate the chosen model on one test map, log to its MLflow run, write JSON + ROC."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import mlflow
+    import torch
+
+    from .train import load_model, predict
+
+    torch.set_num_threads(cfg["train"]["threads"])
+    chosen = read_json(selected_json)
+    split = Path(dataset_dir) / f"test_{test_map}.parquet"
+    if not split.exists():
+        raise FileNotFoundError(f"{split}: no test set for map '{test_map}'")
+    test = PatchSet(split)
+    probs = predict(load_model(chosen["model_path"]), test.patches())
+    m = metrics.summary(test.labels, probs)
+    result = {"map": test_map, "point": chosen["point"], **m}
+
+    fpr, tpr = metrics.roc_curve(test.labels, probs)
+    fig, ax = plt.subplots(figsize=(4, 4))
+    ax.plot(fpr, tpr, label=f"AUC {m['auc']:.3f}")
+    ax.plot([0, 1], [0, 1], "k:", lw=0.8)
+    ax.set(xlabel="false positive rate", ylabel="true positive rate", title=f"ROC {test_map}")
+    ax.legend(loc="lower right")
+    roc_png = Path(out_json).with_suffix(".roc.png")
+    with atomic_path(roc_png) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+    open_study(study_json)
+    with mlflow.start_run(run_id=chosen["run_id"]):
+        mlflow.log_metrics({f"test_{k}_{test_map}": float(v) for k, v in m.items()
+                            if not isinstance(v, float) or np.isfinite(v)})
+        mlflow.log_artifact(str(roc_png), artifact_path="test")
+    write_json(out_json, result)
+    return result

@@ -1,0 +1,103 @@
+"""MCAP -> Parquet: one row per logged pose, typed columns (docs/formats.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pandas as pd
+
+from .io import write_parquet
+from .simulate import JOINT_TOPIC, POSE_TOPIC
+
+
+class LogError(ValueError):
+    """An MCAP cannot be read; the message names the file."""
+
+
+def _decoders() -> list:
+    from mcap.decoder import DecoderFactory
+    from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
+    class JsonDecoderFactory(DecoderFactory):
+        def decoder_for(self, message_encoding, schema):
+            return json.loads if message_encoding == "json" else None
+
+    return [ProtobufDecoderFactory(), JsonDecoderFactory()]
+
+
+def _euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Roll, pitch, yaw (ZYX, as pybullet's getEulerFromQuaternion) of (n, 4) xyzw quaternions."""
+    x, y, z, w = q.T
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def read_mcap(path: str | os.PathLike) -> tuple[pd.DataFrame, dict]:
+    """Poses and joints of one simulation MCAP as a DataFrame, plus its metadata records."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=_decoders())
+            meta = {m.name: json.loads(m.metadata["json"]) for m in reader.iter_metadata()}
+            f.seek(0)
+            reader = make_reader(f, decoder_factories=_decoders())
+            poses, joints = [], []
+            for _, channel, message, decoded in reader.iter_decoded_messages(
+                topics=[POSE_TOPIC, JOINT_TOPIC], log_time_order=False
+            ):
+                if channel.topic == POSE_TOPIC:
+                    p, o = decoded.pose.position, decoded.pose.orientation
+                    poses.append((message.log_time, p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+                else:
+                    joints.append((message.log_time, decoded))
+    except FileNotFoundError:
+        raise
+    except Exception as e:  # the mcap reader raises many types on corrupt data
+        raise LogError(f"{path}: not a readable MCAP file ({type(e).__name__}: {e})") from e
+    for key in ("job", "robot", "episodes"):
+        if key not in meta:
+            raise LogError(f"{path}: MCAP has no '{key}' metadata record (truncated or foreign?)")
+    return _to_frame(path, poses, joints, meta), meta
+
+
+def _to_frame(path, poses, joints, meta) -> pd.DataFrame:
+    if not poses:
+        raise LogError(f"{path}: MCAP holds no {POSE_TOPIC} messages")
+    p = np.array(poses, dtype=np.float64)
+    log_ns = np.array([r[0] for r in poses], dtype=np.int64)
+    episodes = meta["episodes"]
+    starts = np.array([e["start_ns"] for e in episodes], dtype=np.int64)
+    ep = np.searchsorted(starts, log_ns, side="right") - 1
+    if (ep < 0).any():
+        raise LogError(f"{path}: poses before the first episode start")
+    roll, pitch, yaw = _euler(p[:, 4:8])
+    df = pd.DataFrame({
+        "episode": ep.astype(np.int32),
+        "t": (log_ns - starts[ep]) / 1e9,
+        "x": p[:, 1], "y": p[:, 2], "z": p[:, 3],
+        "qx": p[:, 4], "qy": p[:, 5], "qz": p[:, 6], "qw": p[:, 7],
+        "roll": roll, "pitch": pitch, "yaw": yaw,
+    })
+    names = meta["robot"].get("joint_names") or []
+    if joints:
+        if len(joints) != len(poses):
+            raise LogError(f"{path}: {len(poses)} poses but {len(joints)} joint messages")
+        jp = np.array([j["position"] for _, j in joints], dtype=np.float32)
+        jv = np.array([j["velocity"] for _, j in joints], dtype=np.float32)
+        for i, name in enumerate(names):
+            df[f"q_{name}"] = jp[:, i]
+            df[f"dq_{name}"] = jv[:, i]
+    return df
+
+
+def mcap_to_parquet(mcap_path: str, out_parquet: str) -> pd.DataFrame:
+    df, meta = read_mcap(mcap_path)
+    df.insert(0, "map", pd.Categorical([meta["job"]["map"]] * len(df)))
+    df.insert(1, "seed", np.int32(meta["job"]["seed"]))
+    write_parquet(out_parquet, df)
+    return df

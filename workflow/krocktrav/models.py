@@ -1,0 +1,99 @@
+"""CNN models by name. Training and evaluation build models only through `build`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+
+class SqueezeExcite(nn.Module):
+    def __init__(self, ch: int, reduction: int = 4):
+        super().__init__()
+        self.fc = nn.Sequential(nn.Linear(ch, ch // reduction), nn.ReLU(inplace=True),
+                                nn.Linear(ch // reduction, ch), nn.Sigmoid())
+
+    def forward(self, x):
+        return x * self.fc(x.mean((2, 3)))[:, :, None, None]
+
+
+class PreActBlock(nn.Module):
+    """Pre-activation residual block (stride 2) followed by squeeze-and-excitation."""
+
+    def __init__(self, cin: int, cout: int, stride: int = 2):
+        super().__init__()
+        self.bn1, self.bn2 = nn.BatchNorm2d(cin), nn.BatchNorm2d(cout)
+        self.conv1 = nn.Conv2d(cin, cout, 3, stride, 1, bias=False)
+        self.conv2 = nn.Conv2d(cout, cout, 3, 1, 1, bias=False)
+        self.act = nn.LeakyReLU(0.1, inplace=True)
+        self.short = nn.Conv2d(cin, cout, 1, stride, bias=False)
+        self.se = SqueezeExcite(cout)
+
+    def forward(self, x):
+        a = self.act(self.bn1(x))
+        y = self.conv2(self.act(self.bn2(self.conv1(a))))
+        return self.se(y) + self.short(a)
+
+
+class MicroResNet(nn.Module):
+    """The reference thesis's MicroResNet7x7-SE: 7x7 stem, three SE residual blocks."""
+
+    def __init__(self, channels: tuple[int, ...] = (32, 64, 128), stem: int = 16):
+        super().__init__()
+        self.stem = nn.Sequential(nn.Conv2d(1, stem, 7, 2, 3, bias=False), nn.MaxPool2d(2))
+        blocks, cin = [], stem
+        for c in channels:
+            blocks.append(PreActBlock(cin, c))
+            cin = c
+        self.blocks = nn.Sequential(*blocks)
+        self.head = nn.Sequential(nn.BatchNorm2d(cin), nn.LeakyReLU(0.1, inplace=True))
+        self.fc = nn.Linear(cin, 1)
+
+    def features(self, x):
+        return self.head(self.blocks(self.stem(x)))
+
+    def forward(self, x):
+        return self.fc(self.features(x).mean((2, 3)))[:, 0]
+
+
+class SmallCNN(nn.Module):
+    """The wheeled-robot paper's network: three 3x3 conv layers of 5 filters, dense 128."""
+
+    def __init__(self, pixels: int):
+        super().__init__()
+        self.conv = nn.Sequential(
+            nn.Conv2d(1, 5, 3), nn.ReLU(), nn.Conv2d(5, 5, 3), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(5, 5, 3), nn.ReLU())
+        side = ((pixels - 4) // 2) - 2
+        self.fc = nn.Sequential(nn.Flatten(), nn.Linear(5 * side * side, 128), nn.ReLU(),
+                                nn.Linear(128, 1))
+
+    def features(self, x):
+        return self.conv(x)
+
+    def forward(self, x):
+        return self.fc(self.conv(x))[:, 0]
+
+
+REGISTRY: dict[str, Callable[[int], nn.Module]] = {
+    "microresnet": lambda pixels: MicroResNet(),
+    "cnn": lambda pixels: SmallCNN(pixels),
+}
+
+
+def build(name: str, pixels: int) -> nn.Module:
+    """A model for square patches of `pixels`; it returns one logit per patch."""
+    if name not in REGISTRY:
+        raise ValueError(f"train.model is '{name}', expected one of {sorted(REGISTRY)}")
+    return REGISTRY[name](pixels)
+
+
+def parameters(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+def to_input(patches) -> torch.Tensor:
+    """(n, p, p) float32 patches -> (n, 1, p, p) channels_last (fastest on CPU)."""
+    x = torch.as_tensor(patches).unsqueeze(1)
+    return x.contiguous(memory_format=torch.channels_last)

@@ -1,0 +1,210 @@
+"""Simulation jobs: the episodes of one (map, seed) in one process, logged to one MCAP.
+
+One terrain build serves every episode of the job (building a heightfield costs far more
+than resetting the robot). Simulated time is the only clock: poses are sampled every
+1 / pose_rate_hz simulated seconds and MCAP log times are simulated nanoseconds on a job
+clock that lays the episodes end to end. See docs/formats.md for the file layout.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import zlib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from . import __version__
+from .heightmap import Heightmap
+from .io import atomic_path
+
+POSE_TOPIC = "/krock/pose"
+JOINT_TOPIC = "/krock/joints"
+JOINT_SCHEMA = {
+    "title": "krocktrav.JointState",
+    "type": "object",
+    "properties": {
+        "episode": {"type": "integer"},
+        "t": {"type": "number", "description": "simulated seconds since the episode start"},
+        "name": {"type": "array", "items": {"type": "string"}},
+        "position": {"type": "array", "items": {"type": "number"}},
+        "velocity": {"type": "array", "items": {"type": "number"}},
+    },
+}
+
+
+@dataclass
+class Episode:
+    episode: int
+    start_ns: int  # job clock
+    x: float
+    y: float
+    yaw: float
+    z: float
+    end_s: float = 0.0
+    end_reason: str = "time"
+
+
+def job_rng(map_name: str, seed: int) -> np.random.Generator:
+    """Independent, reproducible stream per (map, seed), independent of Python's hash seed."""
+    return np.random.default_rng([seed, zlib.crc32(map_name.encode())])
+
+
+def spawn_poses(
+    rng: np.random.Generator,
+    hm: Heightmap,
+    n: int,
+    margin_m: float,
+    strategy: str = "random",
+    footprint_m: float = 0.6,
+    flat_tolerance_m: float = 0.02,
+) -> np.ndarray:
+    """(n, 3) spawn poses x, y, yaw: at least `margin_m` from the edge, yaw uniform and
+    drawn independently of the position (the prior work tied yaw to y).
+
+    "flat" keeps only places where the height over the robot's footprint (a disc of
+    `footprint_m` diameter) varies by at most `flat_tolerance_m`.
+    """
+    xmin, xmax, ymin, ymax = hm.bounds
+    if xmax - xmin <= 2 * margin_m or ymax - ymin <= 2 * margin_m:
+        raise ValueError(f"map {hm.meta.get('spec', '')} of {hm.size_m} m is too small for an "
+                         f"edge margin of {margin_m} m")
+    if strategy == "random":
+        x = rng.uniform(xmin + margin_m, xmax - margin_m, n)
+        y = rng.uniform(ymin + margin_m, ymax - margin_m, n)
+    elif strategy == "flat":
+        k = max(3, int(round(footprint_m / hm.resolution)) | 1)
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+        rough = cv2.dilate(hm.heights, disc) - cv2.erode(hm.heights, disc)
+        ok = rough <= flat_tolerance_m
+        rows, cols = np.nonzero(ok)
+        x_c, y_c = hm.origin[0] + cols * hm.resolution, hm.origin[1] + rows * hm.resolution
+        inside = hm.distance_to_edge(x_c, y_c) >= margin_m
+        rows, cols = rows[inside], cols[inside]
+        if len(rows) == 0:
+            raise ValueError(f"map {hm.meta.get('spec', '')}: no flat ground for spawn='flat' "
+                             f"(footprint {footprint_m} m, tolerance {flat_tolerance_m} m)")
+        pick = rng.integers(0, len(rows), n)
+        # Jitter within the chosen pixel so spawns are not on a grid.
+        x = hm.origin[0] + (cols[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
+        y = hm.origin[1] + (rows[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
+        x, y = np.clip(x, xmin + margin_m, xmax - margin_m), np.clip(y, ymin + margin_m, ymax - margin_m)
+    else:
+        raise ValueError(f"simulation.spawn is '{strategy}', expected 'random' or 'flat'")
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    return np.stack([x, y, yaw], axis=1)
+
+
+def _code_version() -> str:
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True,
+                             text=True, cwd=Path(__file__).parent, timeout=5)
+        return f"{__version__}+{out.stdout.strip()}" if out.returncode == 0 else __version__
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+
+
+def _tilt(quat: np.ndarray) -> tuple[float, float]:
+    import pybullet
+
+    roll, pitch, _ = pybullet.getEulerFromQuaternion(quat)
+    return roll, pitch
+
+
+def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: str) -> None:
+    """Simulate `episodes_per_job` episodes of one map and seed; write one MCAP atomically."""
+    import foxglove
+    import pybullet
+    from foxglove.channels import PoseInFrameChannel
+    from foxglove.mcap import MCAPWriteOptions
+    from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
+    from pybullet_utils.bullet_client import BulletClient
+
+    from . import robot
+    from .heightfield import add_heightfield
+
+    sim, rcfg = cfg["simulation"], cfg["robot"]
+    hm = Heightmap.load(heightmap_path)
+    rng = job_rng(map_name, seed)
+
+    client = BulletClient(pybullet.DIRECT)
+    physics = robot.configure_physics(client)
+    add_heightfield(client, hm)
+    krock = robot.Krock(client, rcfg["urdf"], rcfg["gait"])
+    geometry = robot.body_geometry(rcfg["urdf"])
+
+    spawns = spawn_poses(rng, hm, sim["episodes_per_job"], sim["edge_margin_m"], sim["spawn"],
+                         footprint_m=geometry["length_m"])
+    dt = 1.0 / sim["pose_rate_hz"]
+    n_steps = int(round(sim["episode_s"] * sim["pose_rate_hz"]))
+    n_settle = int(round(sim["settle_s"] * sim["pose_rate_hz"]))
+    ns_per_step = int(round(1e9 * dt))
+    # Episodes sit end to end on the job clock, one step apart.
+    episode_ns = (n_steps + 1) * ns_per_step
+
+    episodes: list[Episode] = []
+    with atomic_path(out_mcap) as tmp:
+        ctx = foxglove.Context()
+        writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx,
+                                    # One compression thread: same bytes every time.
+                                    writer_options=MCAPWriteOptions(compression_threads=0))
+        pose_ch = PoseInFrameChannel(POSE_TOPIC, context=ctx)
+        joint_ch = foxglove.Channel(
+            JOINT_TOPIC,
+            schema=foxglove.Schema(name="krocktrav.JointState", encoding="jsonschema",
+                                   data=json.dumps(JOINT_SCHEMA).encode()),
+            message_encoding="json",
+            context=ctx,
+        )
+        names = None
+        for ep, (x, y, yaw) in enumerate(spawns):
+            z = float(hm.height_at(x, y)) + krock.standing_height_m + sim["drop_height_m"]
+            episode = Episode(ep, ep * episode_ns, float(x), float(y), float(yaw), z)
+            krock.reset(episode.x, episode.y, episode.yaw, z)
+            for k in range(n_steps + 1):
+                if k > 0:
+                    (krock.hold if k <= n_settle else krock.step)(dt)
+                t_ns = episode.start_ns + k * ns_per_step
+                pos, quat = krock.pose()
+                pose_ch.log(
+                    PoseInFrame(
+                        timestamp=Timestamp(sec=t_ns // 1_000_000_000, nsec=t_ns % 1_000_000_000),
+                        frame_id="world",
+                        pose=Pose(position=Vector3(x=pos[0], y=pos[1], z=pos[2]),
+                                  orientation=Quaternion(x=quat[0], y=quat[1], z=quat[2],
+                                                         w=quat[3])),
+                    ),
+                    log_time=t_ns,
+                )
+                jn, jp, jv = krock.joint_state()
+                msg = {"episode": ep, "t": k * dt, "position": [round(float(v), 6) for v in jp],
+                       "velocity": [round(float(v), 5) for v in jv]}
+                if names is None:
+                    names = list(jn)
+                joint_ch.log(json.dumps(msg, separators=(",", ":")).encode(), log_time=t_ns)
+                roll, pitch = _tilt(quat)
+                episode.end_s = k * dt
+                if max(abs(roll), abs(pitch)) > sim["max_tilt_rad"]:
+                    episode.end_reason = "flipped"
+                    break
+                if hm.distance_to_edge(pos[0], pos[1]) < sim["edge_margin_m"]:
+                    episode.end_reason = "edge"
+                    break
+            episodes.append(episode)
+
+        def meta(name: str, obj) -> None:
+            writer.write_metadata(name, {"json": json.dumps(obj, sort_keys=True)})
+
+        meta("job", {"map": map_name, "seed": seed, "heightmap": hm.describe(),
+                     "code_version": _code_version(), "pose_rate_hz": sim["pose_rate_hz"],
+                     "episode_s": sim["episode_s"], "settle_s": sim["settle_s"],
+                     "spawn": sim["spawn"], "drop_height_m": sim["drop_height_m"]})
+        meta("robot", {"urdf": rcfg["urdf"], "gait": rcfg["gait"], "geometry": geometry,
+                       "joint_names": names})
+        meta("physics", physics)
+        meta("episodes", [asdict(e) for e in episodes])
+        writer.close()
+    client.disconnect()

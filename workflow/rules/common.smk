@@ -1,0 +1,72 @@
+import json
+import os
+import shlex
+import sys
+
+from snakemake.utils import min_version
+
+from krocktrav import config as kconfig
+from krocktrav import dataset as kdataset
+from krocktrav import terrain as kterrain
+
+min_version("9.0")
+
+# The package's CLI lives beside the Python that runs Snakemake (the project's .venv).
+os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"]
+
+# Check the whole config before anything runs; errors name the key.
+try:
+    _checked = kconfig.validate(config, source="config")
+except kconfig.ConfigError as e:
+    raise WorkflowError(str(e))
+config.clear()
+config.update(_checked)
+
+R = config["results"]
+try:
+    MAPS = kterrain.catalog(config["maps_dir"])
+except kterrain.SpecError as e:
+    raise WorkflowError(str(e))
+ROLES = kdataset.roles(list(MAPS), config["maps"], config["dataset"]["validation_by"])
+if config["maps"]["calibration"] not in MAPS:
+    raise WorkflowError(
+        f"config: key 'maps.calibration': map '{config['maps']['calibration']}' "
+        f"is not defined in {config['maps_dir']}/"
+    )
+for _role in ("train", "test"):
+    if not ROLES[_role]:
+        raise WorkflowError(
+            f"config: key 'maps.{_role}': {config['maps'][_role]} match no map "
+            f"in {config['maps_dir']}/"
+        )
+CAL = config["maps"]["calibration"]
+STUDY_MAPS = ROLES["train"] + ROLES["validation"] + ROLES["test"]
+SWEEP = list(range(len(config["train"]["sweep"])))
+
+# Faster CPU training: no page-fault storms from glibc returning memory (platform.md).
+TORCH_ENV = "MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=4294967296"
+
+
+wildcard_constraints:
+    map="[A-Za-z0-9_.-]+",
+    seed=r"\d+",
+    point=r"\d+",
+
+
+def cfg(*sections):
+    """The config sections a rule depends on, as one shell-quoted JSON argument.
+
+    Passing them as params makes Snakemake rerun a rule exactly when they change."""
+    return shlex.quote(json.dumps({s: config[s] for s in sections}, sort_keys=True))
+
+
+def spec(wildcards):
+    return str(MAPS[wildcards.map].spec_path)
+
+
+def seeds(map_name):
+    return (
+        config["simulation"]["calibration_seeds"]
+        if map_name == CAL
+        else config["simulation"]["seeds"]
+    )

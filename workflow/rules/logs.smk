@@ -1,0 +1,43 @@
+rule logs:
+    input:
+        f"{R}/sim/{{map}}/seed{{seed}}.mcap",
+    output:
+        f"{R}/logs/{{map}}/seed{{seed}}.parquet",
+    log:
+        f"{R}/logs/logs/{{map}}/seed{{seed}}.log",
+    resources:
+        mem_mb=1000,
+    shell:
+        "krocktrav logs --mcap {input} --out {output} > {log} 2>&1"
+
+
+rule advancement:
+    input:
+        logs=f"{R}/logs/{{map}}/seed{{seed}}.parquet",
+        heights=f"{R}/terrain/{{map}}.npy",
+    output:
+        table=f"{R}/advancement/{{map}}/seed{{seed}}.parquet",
+        drops=f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
+    params:
+        cfg=cfg("cleaning", "advancement"),
+    log:
+        f"{R}/logs/advancement/{{map}}/seed{{seed}}.log",
+    shell:
+        "krocktrav advancement --config {params.cfg} --logs {input.logs}"
+        " --heightmap {input.heights} --out {output.table} --drops {output.drops}"
+        " > {log} 2>&1"
+
+
+rule calibrate:
+    input:
+        logs=expand(f"{R}/logs/{CAL}/seed{{seed}}.parquet", seed=seeds(CAL)),
+        heights=f"{R}/terrain/{CAL}.npy",
+    output:
+        f"{R}/calibration.json",
+    params:
+        cfg=cfg("cleaning", "advancement"),
+    log:
+        f"{R}/logs/calibrate.log",
+    shell:
+        "krocktrav calibrate --config {params.cfg} --logs {input.logs}"
+        " --heightmap {input.heights} --out {output} > {log} 2>&1"

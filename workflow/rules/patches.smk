@@ -1,0 +1,44 @@
+rule patches:
+    input:
+        heights=f"{R}/terrain/{{map}}.npy",
+        advancement=lambda w: expand(
+            f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
+        ),
+        calibration=f"{R}/calibration.json",
+        urdf=config["robot"]["urdf"],
+    output:
+        patches=f"{R}/patches/{{map}}/patches.npy",
+        samples=f"{R}/patches/{{map}}/samples.parquet",
+        geometry=f"{R}/patches/{{map}}/geometry.json",
+    params:
+        cfg=cfg("patches", "robot"),
+        out_dir=f"{R}/patches/{{map}}",
+    log:
+        f"{R}/logs/patches/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/patches/{{map}}.tsv"
+    resources:
+        mem_mb=3000,
+    shell:
+        "krocktrav patches --config {params.cfg} --heightmap {input.heights}"
+        " --advancement {input.advancement} --calibration {input.calibration}"
+        " --out-dir {params.out_dir} > {log} 2>&1"
+
+
+rule dataset:
+    input:
+        expand(f"{R}/patches/{{map}}/samples.parquet", map=STUDY_MAPS),
+    output:
+        train=f"{R}/dataset/train.parquet",
+        validation=f"{R}/dataset/validation.parquet",
+        tests=expand(f"{R}/dataset/test_{{map}}.parquet", map=ROLES["test"]),
+        card=f"{R}/dataset/card.json",
+    params:
+        cfg=cfg("dataset", "maps"),
+        dirs=expand(f"{R}/patches/{{map}}", map=STUDY_MAPS),
+        out_dir=f"{R}/dataset",
+    log:
+        f"{R}/logs/dataset.log",
+    shell:
+        "krocktrav dataset --config {params.cfg} --patches {params.dirs}"
+        " --out-dir {params.out_dir} > {log} 2>&1"

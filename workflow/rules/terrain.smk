@@ -1,0 +1,25 @@
+rule terrain:
+    input:
+        spec=spec,
+    output:
+        heights=f"{R}/terrain/{{map}}.npy",
+        meta=f"{R}/terrain/{{map}}.json",
+        preview=f"{R}/terrain/{{map}}.png",
+    params:
+        scale=lambda w: MAPS[w.map].height_scale,
+    log:
+        f"{R}/logs/terrain/{{map}}.log",
+    shell:
+        "krocktrav terrain --spec {input.spec} --height-scale {params.scale}"
+        " --out {output.heights} --preview {output.preview} > {log} 2>&1"
+
+
+rule contact_sheet:
+    input:
+        expand(f"{R}/terrain/{{map}}.npy", map=STUDY_MAPS + [CAL]),
+    output:
+        f"{R}/terrain/contact_sheet.png",
+    log:
+        f"{R}/logs/terrain/contact_sheet.log",
+    shell:
+        "krocktrav contact-sheet --inputs {input} --out {output} > {log} 2>&1"
