@@ -15,7 +15,7 @@ include: "workflow/rules/learn.smk"
 
 
 rule all:
+    default_target: True
     input:
         evaluations=expand(f"{R}/evaluation/{{map}}.json", map=ROLES["test"]),
         contact_sheet=f"{R}/terrain/contact_sheet.png",
-    default_target: True

@@ -20,7 +20,9 @@ def match(names: list[str], patterns: list[str]) -> list[str]:
     return sorted({n for n in names for p in patterns if fnmatch.fnmatchcase(n, p)})
 
 
-def roles(map_names: list[str], maps_cfg: dict, validation_by: str = "runs") -> dict[str, list[str]]:
+def roles(
+    map_names: list[str], maps_cfg: dict, validation_by: str = "runs"
+) -> dict[str, list[str]]:
     """train / validation / test map names from the config's glob patterns.
 
     A map may have one role only: test maps are never trained or validated on.

@@ -40,9 +40,9 @@ class PatchGeometry:
     def offsets(self) -> tuple[np.ndarray, np.ndarray]:
         """Forward (s) and leftward (l) offsets in metres of every pixel, shape (pixels, pixels)."""
         n, res = self.pixels, self.resolution_m
-        s = -self.behind_m + np.arange(n) * res
-        l = (n - 1) / 2 * res - np.arange(n) * res
-        return np.meshgrid(s, l)  # S[r, c] = s[c], L[r, c] = l[r]
+        forward = -self.behind_m + np.arange(n) * res
+        left = (n - 1) / 2 * res - np.arange(n) * res
+        return np.meshgrid(forward, left)  # S[r, c] = forward[c], L[r, c] = left[r]
 
 
 def geometry(robot_geometry: dict, calibration: dict, resolution_m: float) -> PatchGeometry:

@@ -91,7 +91,8 @@ def spawn_poses(
         # Jitter within the chosen pixel so spawns are not on a grid.
         x = hm.origin[0] + (cols[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
         y = hm.origin[1] + (rows[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
-        x, y = np.clip(x, xmin + margin_m, xmax - margin_m), np.clip(y, ymin + margin_m, ymax - margin_m)
+        x = np.clip(x, xmin + margin_m, xmax - margin_m)
+        y = np.clip(y, ymin + margin_m, ymax - margin_m)
     else:
         raise ValueError(f"simulation.spawn is '{strategy}', expected 'random' or 'flat'")
     yaw = rng.uniform(-np.pi, np.pi, n)

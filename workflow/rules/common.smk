@@ -11,8 +11,16 @@ from krocktrav import terrain as kterrain
 
 min_version("9.0")
 
-# The package's CLI lives beside the Python that runs Snakemake (the project's .venv).
-os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"]
+
+# The package's CLI lives beside the Python that runs Snakemake (the project's .venv),
+# so `.venv/bin/snakemake` works without activating the venv.
+envvars:
+    "PATH",
+
+
+os.environ.update(
+    PATH=os.path.dirname(sys.executable) + os.pathsep + os.getenv("PATH", "")
+)
 
 # Check the whole config before anything runs; errors name the key.
 try:

@@ -5,6 +5,8 @@ rule logs:
         f"{R}/logs/{{map}}/seed{{seed}}.parquet",
     log:
         f"{R}/logs/logs/{{map}}/seed{{seed}}.log",
+    conda:
+        "../../envs/simulation.yaml"
     resources:
         mem_mb=1000,
     shell:
@@ -18,10 +20,12 @@ rule advancement:
     output:
         table=f"{R}/advancement/{{map}}/seed{{seed}}.parquet",
         drops=f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
-    params:
-        cfg=cfg("cleaning", "advancement"),
     log:
         f"{R}/logs/advancement/{{map}}/seed{{seed}}.log",
+    conda:
+        "../../envs/simulation.yaml"
+    params:
+        cfg=cfg("cleaning", "advancement"),
     shell:
         "krocktrav advancement --config {params.cfg} --logs {input.logs}"
         " --heightmap {input.heights} --out {output.table} --drops {output.drops}"
@@ -34,10 +38,12 @@ rule calibrate:
         heights=f"{R}/terrain/{CAL}.npy",
     output:
         f"{R}/calibration.json",
-    params:
-        cfg=cfg("cleaning", "advancement"),
     log:
         f"{R}/logs/calibrate.log",
+    conda:
+        "../../envs/simulation.yaml"
+    params:
+        cfg=cfg("cleaning", "advancement"),
     shell:
         "krocktrav calibrate --config {params.cfg} --logs {input.logs}"
         " --heightmap {input.heights} --out {output} > {log} 2>&1"

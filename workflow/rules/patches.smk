@@ -10,15 +10,17 @@ rule patches:
         patches=f"{R}/patches/{{map}}/patches.npy",
         samples=f"{R}/patches/{{map}}/samples.parquet",
         geometry=f"{R}/patches/{{map}}/geometry.json",
-    params:
-        cfg=cfg("patches", "robot"),
-        out_dir=f"{R}/patches/{{map}}",
     log:
         f"{R}/logs/patches/{{map}}.log",
     benchmark:
         f"{R}/benchmarks/patches/{{map}}.tsv"
+    conda:
+        "../../envs/simulation.yaml"
     resources:
         mem_mb=3000,
+    params:
+        cfg=cfg("patches", "robot"),
+        out_dir=lambda w, output: os.path.dirname(output.patches),
     shell:
         "krocktrav patches --config {params.cfg} --heightmap {input.heights}"
         " --advancement {input.advancement} --calibration {input.calibration}"
@@ -33,12 +35,14 @@ rule dataset:
         validation=f"{R}/dataset/validation.parquet",
         tests=expand(f"{R}/dataset/test_{{map}}.parquet", map=ROLES["test"]),
         card=f"{R}/dataset/card.json",
-    params:
-        cfg=cfg("dataset", "maps"),
-        dirs=expand(f"{R}/patches/{{map}}", map=STUDY_MAPS),
-        out_dir=f"{R}/dataset",
     log:
         f"{R}/logs/dataset.log",
+    conda:
+        "../../envs/simulation.yaml"
+    params:
+        cfg=cfg("dataset", "maps"),
+        dirs=lambda w, input: [os.path.dirname(f) for f in input],
+        out_dir=lambda w, output: os.path.dirname(output.card),
     shell:
         "krocktrav dataset --config {params.cfg} --patches {params.dirs}"
         " --out-dir {params.out_dir} > {log} 2>&1"

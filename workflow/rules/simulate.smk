@@ -4,16 +4,18 @@ rule simulate:
         urdf=config["robot"]["urdf"],
     output:
         f"{R}/sim/{{map}}/seed{{seed}}.mcap",
-    params:
-        cfg=cfg("simulation", "robot"),
     log:
         f"{R}/logs/simulate/{{map}}/seed{{seed}}.log",
     benchmark:
         f"{R}/benchmarks/simulate/{{map}}/seed{{seed}}.tsv"
+    conda:
+        "../../envs/simulation.yaml"
     threads: 1
     resources:
         mem_mb=1500,
         runtime=60,
+    params:
+        cfg=cfg("simulation", "robot"),
     shell:
         "krocktrav simulate --config {params.cfg} --map {wildcards.map}"
         " --heightmap {input.heights} --seed {wildcards.seed} --out {output} > {log} 2>&1"

@@ -5,10 +5,12 @@ rule terrain:
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
         preview=f"{R}/terrain/{{map}}.png",
-    params:
-        scale=lambda w: MAPS[w.map].height_scale,
     log:
         f"{R}/logs/terrain/{{map}}.log",
+    conda:
+        "../../envs/terrain.yaml"
+    params:
+        scale=lambda w: MAPS[w.map].height_scale,
     shell:
         "krocktrav terrain --spec {input.spec} --height-scale {params.scale}"
         " --out {output.heights} --preview {output.preview} > {log} 2>&1"
@@ -21,5 +23,7 @@ rule contact_sheet:
         f"{R}/terrain/contact_sheet.png",
     log:
         f"{R}/logs/terrain/contact_sheet.log",
+    conda:
+        "../../envs/terrain.yaml"
     shell:
         "krocktrav contact-sheet --inputs {input} --out {output} > {log} 2>&1"

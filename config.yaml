@@ -1,0 +1,33 @@
+# The full study (see README.md). Every key is documented in
+# workflow/schemas/config.schema.yaml; unknown keys stop the run.
+maps_dir: maps
+results: results
+maps:
+  train: ["train_*"]
+  validation: []
+  test: ["eval_*", "real_*"]
+  calibration: flat
+robot:
+  urdf: robots/krock/krock.urdf
+  gait: normal
+simulation:
+  seeds: [0, 1, 2, 3, 4]
+  calibration_seeds: [0, 1]
+  episodes_per_job: 10
+  episode_s: 10.0
+  pose_rate_hz: 50
+  spawn: random
+advancement:
+  window_s: 2.0
+patches:
+  rate_hz: 5
+dataset:
+  validation_by: runs
+  validation_fraction: 0.1
+train:
+  model: microresnet
+  epochs: 5
+  batch_size: 128
+  sweep:
+    - {lr: 0.001}
+    - {lr: 0.003}
