@@ -1,0 +1,10 @@
+# Holes
+description: "Holes"
+family: holes
+seed: 911
+size_m: [10, 10]
+resolution_m: 0.02
+params:
+  depth_m: [0.04, 0.3]
+  fill: [0.08, 0.35]
+  period_m: 0.7

@@ -1,0 +1,10 @@
+# Small holes, depth and density ramped
+description: "Small holes, depth and density ramped"
+family: holes
+seed: 111
+size_m: [10, 10]
+resolution_m: 0.02
+params:
+  depth_m: [0.03, 0.2]
+  fill: [0.05, 0.3]
+  period_m: 0.5
