@@ -55,7 +55,7 @@ def fit(hp: dict, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray,
             loss.backward()
             opt.step()
             sched.step()
-            total += float(loss) * len(idx)
+            total += loss.item() * len(idx)
         probs = predict(model, x_val)
         m = metrics.summary(y_val, probs)
         epoch_metrics = {"train_loss": total / len(x_train), "val_auc": m["auc"],

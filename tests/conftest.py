@@ -1,0 +1,44 @@
+"""Shared test helpers: a copy of the project in a temporary folder and its Snakemake."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PROJECT_FILES = ["Snakefile", "config.yaml", "workflow", "robots", "maps", "profiles",
+                 "tests/maps", "tests/configs"]
+
+
+def copy_project(dest: Path) -> Path:
+    """The workflow's files (not results/ or .snakemake/) copied under `dest`."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", ".snakemake", "results")
+    for rel in PROJECT_FILES:
+        src = ROOT / rel
+        if not src.exists():
+            continue
+        if src.is_dir():
+            shutil.copytree(src, dest / rel, ignore=ignore)
+        else:
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / rel)
+    return dest
+
+
+def snakemake(workdir: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    """The real Snakemake CLI of this environment, run in `workdir`."""
+    return subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=workdir,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def small_study(tmp_path_factory) -> Path:
+    """The small config run to completion once, in a fresh copy of the project."""
+    work = copy_project(tmp_path_factory.mktemp("small_study"))
+    result = snakemake(work, "--cores", "2", "--configfile", "tests/configs/small.yaml")
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-5000:]
+    return work

@@ -1,0 +1,85 @@
+"""The config is checked against the schema before any job runs."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import yaml
+from conftest import ROOT, copy_project, snakemake
+
+from krocktrav.config import ConfigError, load, sweep_points, validate
+
+SMALL = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())
+
+
+def broken(path: str, value):
+    cfg = copy.deepcopy(SMALL)
+    *parents, last = path.split(".")
+    node = cfg
+    for p in parents:
+        node = node.setdefault(p, {})
+    node[last] = value
+    return cfg
+
+
+@pytest.mark.parametrize("path, value, expected", [
+    ("simulation.episodez_s", 10, "unknown key 'simulation.episodez_s'"),
+    ("colour", "red", "unknown key 'colour'"),
+    ("simulation.episode_s", "ten", "key 'simulation.episode_s': 'ten' is not of type 'number'"),
+    ("simulation.episode_s", -1.0, "key 'simulation.episode_s'"),
+    ("simulation.seeds", [], "key 'simulation.seeds'"),
+    ("advancement.window_s", 0, "key 'advancement.window_s'"),
+    ("robot.gait", "sprint", "key 'robot.gait'"),
+    ("train.sweep", [{"lr": -0.1}], "key 'train.sweep.0.lr'"),
+    ("train.sweep", [{"learning_rate": 0.1}], "unknown key 'train.sweep.0.learning_rate'"),
+    ("patches.threshold_fraction", 1.5, "key 'patches.threshold_fraction'"),
+    ("dataset.validation_by", "luck", "key 'dataset.validation_by'"),
+])
+def test_broken_config_names_the_key(path, value, expected):
+    with pytest.raises(ConfigError) as e:
+        validate(broken(path, value))
+    assert expected in str(e.value)
+
+
+def test_missing_required_section():
+    cfg = copy.deepcopy(SMALL)
+    del cfg["maps"]
+    with pytest.raises(ConfigError, match="'maps' is a required property"):
+        validate(cfg)
+
+
+def test_defaults_filled_and_sweep_points():
+    cfg = validate(SMALL)
+    assert cfg["advancement"]["window_s"] == 2.0
+    assert cfg["robot"]["gait"] == "normal"
+    points = sweep_points(cfg)
+    assert [p["lr"] for p in points] == [0.001, 0.003]
+    assert all(p["epochs"] == SMALL["train"]["epochs"] for p in points)
+
+
+def test_rule_json_config_is_validated_too():
+    with pytest.raises(ConfigError, match="advancement.window_s"):
+        load('{"advancement": {"window_s": -2}}')
+    assert load('{"advancement": {"window_s": 3}}')["advancement"]["window_s"] == 3
+
+
+def test_the_default_config_is_valid():
+    validate(yaml.safe_load((ROOT / "config.yaml").read_text()), "config.yaml")
+
+
+def test_snakemake_stops_before_any_job(tmp_path):
+    work = copy_project(tmp_path)
+    (work / "bad.yaml").write_text(yaml.safe_dump(broken("simulation.episode_s", -3)))
+    res = snakemake(work, "-n", "--cores", "1", "--configfile", "bad.yaml")
+    assert res.returncode != 0
+    assert "key 'simulation.episode_s'" in res.stdout + res.stderr
+    assert not (work / "results").exists()
+
+
+def test_unknown_map_pattern_is_named(tmp_path):
+    work = copy_project(tmp_path)
+    (work / "bad.yaml").write_text(yaml.safe_dump(broken("maps.train", ["nowhere_*"])))
+    res = snakemake(work, "-n", "--cores", "1", "--configfile", "bad.yaml")
+    assert res.returncode != 0
+    assert "maps.train" in res.stdout + res.stderr

@@ -1,0 +1,111 @@
+"""Real PyBullet episodes to a real MCAP, and back to Parquet."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from krocktrav.config import validate
+from krocktrav.heightmap import Heightmap
+from krocktrav.logs import LogError, mcap_to_parquet, read_mcap
+from krocktrav.simulate import job_rng, run_job, spawn_poses
+
+
+@pytest.fixture(scope="module")
+def bumpy(tmp_path_factory):
+    rng = np.random.default_rng(3)
+    h = np.cumsum(rng.normal(0, 0.002, (201, 251)), axis=1).astype(np.float32) + 0.3
+    path = tmp_path_factory.mktemp("map") / "bumpy.npy"
+    Heightmap(h, 0.02, (-1.0, 0.5)).save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    c = validate({"maps": {"train": ["x"], "test": ["y"]},
+                  "simulation": {"episodes_per_job": 2, "episode_s": 3.0}})
+    c["robot"]["urdf"] = str(ROOT / "robots/krock/krock.urdf")
+    return c
+
+
+@pytest.fixture(scope="module")
+def job(bumpy, cfg, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim") / "a.mcap"
+    run_job(cfg, "bumpy", str(bumpy), 7, str(out))
+    return out
+
+
+def test_same_seed_same_bytes_other_seed_other_spawns(job, bumpy, cfg, tmp_path):
+    again = tmp_path / "b.mcap"
+    run_job(cfg, "bumpy", str(bumpy), 7, str(again))
+    assert again.read_bytes() == job.read_bytes()
+    other = tmp_path / "c.mcap"
+    run_job(cfg, "bumpy", str(bumpy), 8, str(other))
+    _, m1 = read_mcap(job)
+    _, m2 = read_mcap(other)
+    assert m1["episodes"][0]["x"] != m2["episodes"][0]["x"]
+
+
+def test_poses_at_50hz_of_simulated_time(job, cfg):
+    df, meta = read_mcap(job)
+    assert sorted(df["episode"].unique()) == [0, 1]
+    for _, ep in df.groupby("episode"):
+        assert np.allclose(np.diff(ep["t"]), 1 / 50)
+        assert ep["t"].iloc[0] == 0.0 and ep["t"].iloc[-1] <= 3.0 + 1e-9
+    assert meta["physics"] and meta["robot"]["joint_names"]
+    assert meta["job"]["code_version"]
+    # The robot walks: it ends the episode ahead of where it started the walk.
+    ep0 = df[df["episode"] == 0]
+    start = ep0[ep0["t"] >= 1.0].iloc[0]
+    end = ep0.iloc[-1]
+    yaw = start["yaw"]
+    assert (end["x"] - start["x"]) * np.cos(yaw) + (end["y"] - start["y"]) * np.sin(yaw) > 0.2
+
+
+def test_parquet_typed_columns(job, tmp_path):
+    df = mcap_to_parquet(str(job), str(tmp_path / "a.parquet"))
+    import pandas as pd
+
+    back = pd.read_parquet(tmp_path / "a.parquet")
+    assert list(back.columns[:16]) == ["map", "seed", "episode", "t", "x", "y", "z", "qx", "qy",
+                                       "qz", "qw", "roll", "pitch", "yaw", *back.columns[14:16]]
+    assert back["episode"].dtype == np.int32 and back["x"].dtype == np.float64
+    joint_cols = [c for c in back.columns if c.startswith("q_")]
+    assert joint_cols and back[joint_cols[0]].dtype == np.float32
+    assert len(back) == len(df)
+    # Same MCAP, same Parquet bytes.
+    mcap_to_parquet(str(job), str(tmp_path / "b.parquet"))
+    assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()
+
+
+def test_truncated_and_corrupt_mcap_name_the_file(job, tmp_path):
+    data = job.read_bytes()
+    truncated = tmp_path / "truncated.mcap"
+    truncated.write_bytes(data[: len(data) // 2])
+    with pytest.raises(LogError, match="truncated.mcap"):
+        mcap_to_parquet(str(truncated), str(tmp_path / "t.parquet"))
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not an mcap at all" * 100)
+    with pytest.raises(LogError, match="garbage.mcap"):
+        mcap_to_parquet(str(garbage), str(tmp_path / "g.parquet"))
+    assert not (tmp_path / "t.parquet").exists() and not (tmp_path / "g.parquet").exists()
+
+
+def test_spawns_keep_the_margin_and_yaw_is_independent_of_position():
+    hm = Heightmap(np.zeros((251, 401), np.float32), 0.02, (3.0, -1.0))
+    poses = spawn_poses(job_rng("m", 0), hm, 4000, 0.44)
+    x, y, yaw = poses.T
+    xmin, xmax, ymin, ymax = hm.bounds
+    assert (x >= xmin + 0.44).all() and (x <= xmax - 0.44).all()
+    assert (y >= ymin + 0.44).all() and (y <= ymax - 0.44).all()
+    assert abs(np.corrcoef(y, yaw)[0, 1]) < 0.05 and abs(np.corrcoef(x, yaw)[0, 1]) < 0.05
+    assert yaw.min() < -3.0 and yaw.max() > 3.0
+
+
+def test_flat_spawns_avoid_obstacles():
+    h = np.zeros((200, 300), np.float32)
+    h[:, :150] = np.random.default_rng(0).uniform(0, 0.2, (200, 150))  # rough left half
+    hm = Heightmap(h, 0.02, (0.0, 0.0))
+    poses = spawn_poses(job_rng("m", 1), hm, 200, 0.44, "flat", footprint_m=0.5)
+    assert (poses[:, 0] > 3.0 + 0.2).all()
