@@ -5,21 +5,17 @@
   <material name="servo"><color rgba="0.1 0.1 0.1 1"/></material>
   <material name="head"><color rgba="0.1 0.3 0.15 1"/></material>
   <link name="front_girdle">
-    <inertial><origin xyz="0 0 0"/><mass value="0.634"/><inertia ixx="0.00108308" iyy="0.00061815" izz="0.00132083" ixy="0" ixz="0" iyz="0"/></inertial>
+    <inertial><origin xyz="0.0215827 0 0"/><mass value="0.834"/><inertia ixx="0.00123142" iyy="0.00205799" izz="0.00282568" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.09 0.13 0.06"/></geometry><material name="body"/></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.09 0.13 0.06"/></geometry></collision>
+    <visual><origin xyz="0.09 0 0" rpy="0 0 0"/><geometry><box size="0.1 0.08 0.05"/></geometry><material name="head"/></visual>
+    <collision><origin xyz="0.09 0 0" rpy="0 0 0"/><geometry><box size="0.1 0.08 0.05"/></geometry></collision>
   </link>
   <link name="hind_girdle">
     <inertial><origin xyz="0 0 0"/><mass value="0.634"/><inertia ixx="0.00108308" iyy="0.00061815" izz="0.00132083" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.09 0.13 0.06"/></geometry><material name="body"/></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.09 0.13 0.06"/></geometry></collision>
   </link>
-  <link name="head">
-    <inertial><origin xyz="0 0 0"/><mass value="0.2"/><inertia ixx="0.000148333" iyy="0.000208333" izz="0.000273333" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.1 0.08 0.05"/></geometry><material name="head"/></visual>
-    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="0.1 0.08 0.05"/></geometry></collision>
-  </link>
-  <joint name="head_fixed" type="fixed"><parent link="front_girdle"/><child link="head"/><origin xyz="0.09 0 0"/></joint>
   <link name="trunk">
     <inertial><origin xyz="-0.123 0 0"/><mass value="0.909"/><inertia ixx="0.000842719" iyy="0.00325914" izz="0.00364358" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="-0.123 0 0" rpy="0 0 0"/><geometry><box size="0.2 0.09 0.055"/></geometry><material name="body"/></visual>

@@ -109,25 +109,37 @@ def build() -> str:
         out.append(f'  <material name="{name}"><color rgba="{rgba}"/></material>\n')
 
     g = MASS["girdle"]
-    for gname in ("front_girdle", "hind_girdle"):
-        out.append(
-            link(
-                gname,
-                inertial(g, (0, 0, 0), box_inertia(g, GIRDLE_BOX))
-                + geom("visual", box(GIRDLE_BOX), mat="body")
-                + geom("collision", box(GIRDLE_BOX)),
-            )
-        )
+    hm = MASS["head"]
     hx = HEAD_TIP - HEAD_BOX[0] / 2
+    # The head is a second shape of the front girdle link rather than a link on a fixed
+    # joint: one link fewer for the solver. Inertia: both boxes about their common COM.
+    com = hm * hx / (g + hm)
+    gi = box_inertia(g, GIRDLE_BOX)
+    hi = box_inertia(hm, HEAD_BOX)
+    dg, dh = com, hx - com
+    front_i = (
+        gi[0] + hi[0],
+        gi[1] + hi[1] + g * dg * dg + hm * dh * dh,
+        gi[2] + hi[2] + g * dg * dg + hm * dh * dh,
+    )
     out.append(
         link(
-            "head",
-            inertial(MASS["head"], (0, 0, 0), box_inertia(MASS["head"], HEAD_BOX))
-            + geom("visual", box(HEAD_BOX), mat="head")
-            + geom("collision", box(HEAD_BOX)),
+            "front_girdle",
+            inertial(g + hm, (com, 0, 0), front_i)
+            + geom("visual", box(GIRDLE_BOX), mat="body")
+            + geom("collision", box(GIRDLE_BOX))
+            + geom("visual", box(HEAD_BOX), (hx, 0, 0), mat="head")
+            + geom("collision", box(HEAD_BOX), (hx, 0, 0)),
         )
     )
-    out.append(joint("head_fixed", "fixed", "front_girdle", "head", (hx, 0, 0)))
+    out.append(
+        link(
+            "hind_girdle",
+            inertial(g, (0, 0, 0), gi)
+            + geom("visual", box(GIRDLE_BOX), mat="body")
+            + geom("collision", box(GIRDLE_BOX)),
+        )
+    )
     t = MASS["trunk"]
     tc = (-TRUNK / 2, 0, 0)
     out.append(

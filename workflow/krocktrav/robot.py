@@ -14,6 +14,7 @@ the first stride, and a small heading correction lengthens one side's strides.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
@@ -36,9 +37,9 @@ SIDE = {"lf": 1.0, "rf": -1.0, "lh": 1.0, "rh": -1.0}
 # Body height configurations: foot depth below the hip (m), foot lateral offset from
 # the hip (m), stride length in the girdle frame (m), swing lift (m), spine amplitude (rad).
 GAITS: dict[str, dict[str, float]] = {
-    "low": {"depth": 0.09, "lateral": 0.19, "stride": 0.18, "lift": 0.05, "spine": 0.42},
-    "normal": {"depth": 0.17, "lateral": 0.15, "stride": 0.18, "lift": 0.05, "spine": 0.42},
-    "high": {"depth": 0.20, "lateral": 0.11, "stride": 0.18, "lift": 0.05, "spine": 0.42},
+    "low": {"depth": 0.09, "lateral": 0.19, "stride": 0.18, "lift": 0.08, "spine": 0.42},
+    "normal": {"depth": 0.17, "lateral": 0.15, "stride": 0.18, "lift": 0.08, "spine": 0.42},
+    "high": {"depth": 0.20, "lateral": 0.11, "stride": 0.18, "lift": 0.08, "spine": 0.42},
 }
 SPINE_PHASE = 0.0  # extra phase (cycles) of the spine wave, tuned on flat ground
 HEADING_GAIN = 1.0  # stride change per radian of heading error
@@ -49,7 +50,7 @@ MAX_FORCE = 8.0  # N*m, servo torque
 MAX_VELOCITY = 6.6  # rad/s, servo no-load speed
 
 DEFAULT_URDF = "robots/krock/krock.urdf"
-BODY_LINKS = ("front_girdle", "head", "trunk", "hind_girdle")
+BODY_LINKS = ("front_girdle", "trunk", "hind_girdle")  # the head is a shape of the first
 
 
 def _resolve(urdf_path: str | Path) -> str:
@@ -101,7 +102,9 @@ def body_geometry(urdf_path: str | Path = DEFAULT_URDF) -> dict:
         lo = np.min([b[0] for b in boxes.values()], axis=0)
         hi = np.max([b[1] for b in boxes.values()], axis=0)
         mass = sum(c.getDynamicsInfo(body, j)[0] for j in range(-1, c.getNumJoints(body)))
-        ref_x = 0.0  # base frame origin at x = 0
+        # The pose reference: the base link's frame origin (its COM is offset from it).
+        com = c.getBasePositionAndOrientation(body)[0][0]
+        ref_x = com - c.getDynamicsInfo(body, -1)[3][0]
         return {
             "length_m": float(hi[0] - lo[0]),
             "head_offset_m": float(hi[0] - ref_x),
@@ -134,6 +137,13 @@ def leg_ik(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     c = a * np.cos(q)
     p = np.arctan2(z, y) - np.arctan2(b, c)
     return np.stack([p, q, k])
+
+
+def _rotate(q, v: np.ndarray) -> np.ndarray:
+    """Rotate vector v by the unit quaternion q = (x, y, z, w)."""
+    u = np.array(q[:3])
+    w = q[3]
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
 def _smooth(u: np.ndarray) -> np.ndarray:
@@ -170,6 +180,29 @@ class Krock:
         self._front = np.array([leg.endswith("f") for leg in LEGS])
         for j in range(-1, n):
             client.changeDynamics(self.body, j, linearDamping=0.0, angularDamping=0.0)
+        # PyBullet's base position is that of its centre of mass; the pose reference is
+        # the front girdle's frame origin, an offset away (the head shifts the COM).
+        self._com_offset = np.array(client.getDynamicsInfo(self.body, -1)[3])
+        # Raw pybullet calls with the client id: BulletClient's per-call wrapper costs
+        # about as much as a controller update.
+        import pybullet
+
+        cid = client._client
+        self._step_sim = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
+        self._motors = functools.partial(
+            pybullet.setJointMotorControlArray,
+            self.body,
+            self.joint_ids,
+            pybullet.POSITION_CONTROL,
+            forces=[MAX_FORCE] * len(self.joint_ids),
+            physicsClientId=cid,
+        )
+        self._base_state = functools.partial(
+            pybullet.getBasePositionAndOrientation, self.body, physicsClientId=cid
+        )
+        self._link_pos = functools.partial(
+            pybullet.getLinkState, self.body, self._hind, physicsClientId=cid
+        )
         self.standing_height_m = float(self.params["depth"] + FOOT_R)
         self._stand = self._targets(0.0, 0.0, 0.0)
         self._q_cmd = self._stand.copy()
@@ -204,29 +237,21 @@ class Krock:
         return q
 
     def _command(self, q: np.ndarray) -> None:
-        c = self.client
-        c.setJointMotorControlArray(
-            self.body,
-            self.joint_ids,
-            c.POSITION_CONTROL,
-            targetPositions=q.tolist(),
-            forces=[MAX_FORCE] * len(q),
-        )
+        self._motors(targetPositions=q.tolist())
 
     def _heading(self) -> float:
         """Yaw of the hind-to-front girdle line: the spine wave swings each girdle by tens
         of degrees, this line much less."""
-        c = self.client
-        front = c.getBasePositionAndOrientation(self.body)[0]
-        hind = c.getLinkState(self.body, self._hind)[0]
+        front = self._base_state()[0]
+        hind = self._link_pos()[0]
         return math.atan2(front[1] - hind[1], front[0] - hind[0])
 
     # -- interface ------------------------------------------------------------------
     def reset(self, x: float, y: float, yaw: float, z: float) -> None:
         c = self.client
-        c.resetBasePositionAndOrientation(
-            self.body, [x, y, z], c.getQuaternionFromEuler([0.0, 0.0, yaw])
-        )
+        orn = c.getQuaternionFromEuler([0.0, 0.0, yaw])
+        com = np.array([x, y, z]) + _rotate(orn, self._com_offset)
+        c.resetBasePositionAndOrientation(self.body, com.tolist(), orn)
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         for j, q in zip(self.joint_ids, self._stand, strict=True):
             c.resetJointState(self.body, j, float(q), 0.0)
@@ -242,7 +267,6 @@ class Krock:
         n = int(round(seconds / PHYSICS_DT))
         if n < 0 or abs(n * PHYSICS_DT - seconds) > 1e-9:
             raise ValueError(f"{seconds} s is not a multiple of the {PHYSICS_DT} s timestep")
-        c = self.client
         dtc = PHYSICS_DT * CONTROL_EVERY
         max_dq = MAX_VELOCITY * dtc
         for _ in range(n):
@@ -268,7 +292,7 @@ class Krock:
                 # targets to the servo's speed instead.
                 self._q_cmd = self._q_cmd + np.clip(target - self._q_cmd, -max_dq, max_dq)
                 self._command(self._q_cmd)
-            c.stepSimulation()
+            self._step_sim()
             self._steps += 1
             if walk:
                 self._walk_steps += 1
@@ -285,8 +309,8 @@ class Krock:
         self._advance(seconds, walk=True)
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
-        pos, orn = self.client.getBasePositionAndOrientation(self.body)
-        return np.array(pos), np.array(orn)
+        pos, orn = self._base_state()
+        return np.array(pos) - _rotate(orn, self._com_offset), np.array(orn)
 
     def joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         st = self.client.getJointStates(self.body, self.joint_ids)
