@@ -304,3 +304,11 @@ def test_cli_bad_spec_is_one_clear_line(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2 and "bad.yaml" in r.stderr and "'family'" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_readme_documents_every_family_and_parameter():
+    text = (MAPS / "README.md").read_text()
+    for name, fam in terrain.FAMILIES.items():
+        assert f"### `{name}`" in text, name
+        for param in fam.params:
+            assert f"| `{param}` |" in text, (name, param)
