@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PROJECT_FILES = ["Snakefile", "config.yaml", "workflow", "robots", "maps", "profiles",
+PROJECT_FILES = ["Snakefile", "config.yaml", "workflow", "robots", "maps", "profiles", "envs",
                  "tests/maps", "tests/configs"]
 
 

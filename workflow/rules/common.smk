@@ -1,5 +1,6 @@
 import json
 import os
+import re
 import shlex
 import sys
 
@@ -56,7 +57,7 @@ TORCH_ENV = "MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=4294967296
 
 
 wildcard_constraints:
-    map="[A-Za-z0-9_.-]+",
+    map="|".join(re.escape(m) for m in MAPS),
     seed=r"\d+",
     point=r"\d+",
 
