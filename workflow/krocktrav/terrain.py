@@ -163,18 +163,20 @@ class _Ctx:
 def _noise(rng: np.random.Generator, shape: tuple[int, int], period_px: float) -> np.ndarray:
     """Smooth value noise in [-1, 1] (max |n| = 1) with features of about `period_px` px.
 
-    A random lattice with spacing `period_px`, bicubically upsampled and cropped at a random
-    offset so lattice lines do not line up with the map's edges.
+    A random lattice with spacing `period_px`, evaluated bicubically at the map's samples
+    only (so a 33 m period costs no more than a 10 cm one), at a random sub-cell offset so
+    lattice lines do not line up with the map's edges.
     """
     ny, nx = shape
     period_px = max(float(period_px), 1.5)
     gy, gx = int(np.ceil(ny / period_px)) + 4, int(np.ceil(nx / period_px)) + 4
     coarse = rng.uniform(-1.0, 1.0, size=(gy, gx)).astype(np.float32)
-    oy, ox = rng.uniform(0, period_px, size=2)
-    big = cv2.resize(coarse, (int(gx * period_px), int(gy * period_px)),
-                     interpolation=cv2.INTER_CUBIC)
-    y0, x0 = int(period_px + oy), int(period_px + ox)
-    n = big[y0:y0 + ny, x0:x0 + nx]
+    oy, ox = rng.uniform(0.0, 1.0, size=2)
+    mx = (1.0 + ox + np.arange(nx, dtype=np.float64) / period_px).astype(np.float32)
+    my = (1.0 + oy + np.arange(ny, dtype=np.float64) / period_px).astype(np.float32)
+    n = cv2.remap(coarse, np.broadcast_to(mx[None, :], shape).copy(),
+                  np.broadcast_to(my[:, None], shape).copy(), cv2.INTER_CUBIC,
+                  borderMode=cv2.BORDER_REFLECT)
     return n / max(float(np.abs(n).max()), 1e-6)
 
 
@@ -796,7 +798,7 @@ def contact_sheet(inputs: list[str], out: str, thumb_px: int = 220, columns: int
         tile[:img.shape[0], :img.shape[1]] = img
         sx, sy = hm.size_m
         lines = [Path(path).stem,
-                 f"{sx:g}x{sy:g} m  {hm.heights.min():.2f}..{hm.heights.max():.2f} m"]
+                 f"{sx:.3g}x{sy:.3g} m  {hm.heights.min():.2f}..{hm.heights.max():.2f} m"]
         for k, text in enumerate(lines):
             cv2.putText(tile, text, (2, thumb_px + 13 + 15 * k), cv2.FONT_HERSHEY_SIMPLEX,
                         0.38, (0, 0, 0), 1, cv2.LINE_AA)
