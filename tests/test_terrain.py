@@ -145,6 +145,18 @@ def test_rocks_over_a_base_map(tmp_path):
     assert 0.2 < (d > 0).mean() < 0.8
 
 
+def test_spec_inputs_list_base_specs_and_data_files(tmp_path):
+    spec(tmp_path, "base.yaml", family="steps")
+    over = spec(tmp_path, "over.yaml", family="rocks", params={"base": "base.yaml"})
+    assert terrain.spec_inputs(over) == [str(over), str(tmp_path / "base.yaml")]
+    Heightmap(np.zeros((10, 10)), 0.05).save(tmp_path / "hm.npy")
+    imp = import_spec(tmp_path, "hm.npy")
+    assert terrain.spec_inputs(imp) == [str(imp), str(tmp_path / "hm.npy"),
+                                        str(tmp_path / "hm.json")]
+    real = terrain.spec_inputs(MAPS / "real" / "real_jacksboro.yaml")
+    assert real[1].endswith("jacksboro_fault_dem.npz") and Path(real[1]).is_file()
+
+
 def test_height_scales_expand_to_maps(tmp_path):
     d = tmp_path / "maps"
     d.mkdir()

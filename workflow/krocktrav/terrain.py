@@ -568,6 +568,32 @@ def catalog(maps_dir: str | os.PathLike) -> dict[str, MapEntry]:
     return entries
 
 
+def spec_inputs(spec_path: str | os.PathLike) -> list[str]:
+    """Every file a map depends on: the spec, base specs it lays rocks over, imported data.
+
+    For a workflow rule's input, so editing a base spec or replacing a DEM reruns the map.
+    Reads specs only (fast enough for the Snakefile's parse time).
+    """
+    spec_path = Path(spec_path)
+    out = [str(spec_path)]
+
+    def walk(s: dict[str, Any], path: Path) -> None:
+        p = s["params"]
+        if s["family"] == "import":
+            out.append(str(_resolve_file(path, p["file"])))
+            side = _resolve_file(path, p["file"]).with_suffix(".json")
+            if p["file"].lower().endswith(".npy") and side.is_file():
+                out.append(str(side))
+        base = p.get("base") if s["family"] == "rocks" else None
+        if base is not None:
+            if base["_path"] != path:
+                out.append(str(base["_path"]))
+            walk(base, base["_path"])
+
+    walk(load_spec(spec_path), spec_path)
+    return list(dict.fromkeys(out))
+
+
 # --------------------------------------------------------------------------- generation
 
 
