@@ -19,3 +19,5 @@ rule all:
     input:
         evaluations=expand(f"{R}/evaluation/{{map}}.json", map=ROLES["test"]),
         contact_sheet=f"{R}/terrain/contact_sheet.png",
+        trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
+        drops=f"{R}/advancement/drops_summary.csv",

@@ -11,5 +11,6 @@ dependencies:
       - pyyaml==6.0.4
       - matplotlib==3.11.2
       - jsonschema==4.26.0
+      - tifffile==2026.3.3
       # The package itself (its CLI is what every rule calls).
       - -e ..

@@ -64,7 +64,14 @@ def test_clean_counts_every_drop_by_reason():
     df = straight(speed=0.5, yaw=0.0, seconds=10.0, x0=1.0)  # reaches the edge at x = 5.56
     df.loc[(df["t"] > 3.0) & (df["t"] < 3.5), "roll"] = 2.5  # flipped for 0.5 s
     bounds = (0.0, 6.0, 0.0, 4.0)
-    out, drops = clean(df, bounds, CLEANING, 2.0)
+    other = straight(speed=0.5, yaw=0.0, seconds=4.0, x0=1.0, episode=1)
+    out, per_episode = clean(pd.concat([df, other], ignore_index=True), bounds, CLEANING, 2.0)
+    assert per_episode["episode"].tolist() == [0, 1]
+    assert per_episode["rows_in"].tolist() == [len(df), len(other)]
+    second = per_episode.iloc[1]
+    assert (second["settle"], second["flipped"], second["edge"]) == (50, 0, 0)
+    assert second["window_past_end"] == 100 and second["rows_out"] == len(other) - 150
+    drops = per_episode.iloc[0]
     assert drops["rows_in"] == len(df)
     assert drops["settle"] == 50
     assert drops["flipped"] == 24
@@ -72,5 +79,30 @@ def test_clean_counts_every_drop_by_reason():
     assert drops["edge"] == int((df["x"] > 6.0 - 0.44).sum())
     assert sum(drops[k] for k in ("settle", "flipped", "edge", "window_past_end")) + \
         drops["rows_out"] == drops["rows_in"]
+    out = out[out["episode"] == 0]
     assert (out["t"] >= 1.0).all() and (out["x"] < 5.56).all()
     assert np.isfinite(out["advancement"]).all()
+
+
+def test_drops_table_per_run(tmp_path):
+    import json
+
+    from krocktrav.advancement import run, summarise_drops
+    from krocktrav.heightmap import Heightmap
+
+    hm = tmp_path / "m.npy"
+    Heightmap(np.zeros((201, 301), np.float32), 0.02, (0.0, 0.0)).save(hm)
+    runs = [straight(episode=0), straight(episode=1, yaw=-1.0, speed=0.5)]
+    df = pd.concat(runs, ignore_index=True)
+    df.to_parquet(tmp_path / "log.parquet")
+    cfg = {"cleaning": CLEANING, "advancement": {"window_s": 2.0}}
+    run(cfg, str(tmp_path / "log.parquet"), str(hm), str(tmp_path / "a.parquet"),
+        str(tmp_path / "a.drops.json"))
+    drops = json.loads((tmp_path / "a.drops.json").read_text())
+    assert drops["rows_in"] == len(df) and len(drops["episodes"]) == 2
+    table = summarise_drops([str(tmp_path / "a.drops.json")], str(tmp_path / "drops.csv"))
+    back = pd.read_csv(tmp_path / "drops.csv")
+    assert len(back) == 2 and back["rows_in"].sum() == len(df)
+    assert (back["rows_in"] == back[["settle", "flipped", "edge", "window_past_end",
+                                     "rows_out"]].sum(axis=1)).all()
+    assert table["edge"].iloc[1] > 0  # yaw -1 walks towards y = 0 and reaches the margin

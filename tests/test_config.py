@@ -6,8 +6,8 @@ import copy
 
 import pytest
 import yaml
-from conftest import ROOT, copy_project, snakemake
 
+from conftest import ROOT, copy_project, snakemake
 from krocktrav.config import ConfigError, load, sweep_points, validate
 
 SMALL = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())

@@ -5,6 +5,7 @@ from __future__ import annotations
 import tomllib
 
 import yaml
+
 from conftest import ROOT
 
 
@@ -28,7 +29,7 @@ def test_env_pins_equal_pyproject_pins():
         pip = next(d["pip"] for d in deps if isinstance(d, dict) and "pip" in d)
         for name, version in _pins(pip).items():
             assert name in pinned, f"{env.name}: {name} is not a dependency in pyproject.toml"
-            assert version == pinned[name], f"{env.name}: {name}=={version}, pyproject {pinned[name]}"
+            assert version == pinned[name], f"{env.name}: {name}=={version} != {pinned[name]}"
         assert "python=3.11" in deps
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
+from conftest import ROOT
 from krocktrav.config import validate
 from krocktrav.heightmap import Heightmap
 from krocktrav.logs import LogError, mcap_to_parquet, read_mcap

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+
 from conftest import copy_project, snakemake
 
 SMALL = "tests/configs/small.yaml"

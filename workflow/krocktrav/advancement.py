@@ -49,8 +49,9 @@ def advancement(df: pd.DataFrame, window_s: float, rate_hz: float | None = None)
 
 
 def clean(df: pd.DataFrame, hm_bounds: tuple[float, float, float, float], cleaning: dict,
-          window_s: float) -> tuple[pd.DataFrame, dict[str, int]]:
-    """Advancement plus the rows that survive cleaning, and the count dropped per reason.
+          window_s: float) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Advancement plus the rows that survive cleaning, and per episode the rows dropped
+    for each reason.
 
     Reasons, in the order applied: the settle period at each episode start; flipped poses;
     everything from the first time the robot comes within the edge margin; rows whose
@@ -62,8 +63,9 @@ def clean(df: pd.DataFrame, hm_bounds: tuple[float, float, float, float], cleani
     x, y = df["x"].to_numpy(), df["y"].to_numpy()
     edge_d = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y])
     keys = [k for k in ("map", "seed", "episode") if k in df.columns]
+    groups = [df[k] for k in keys]
     near = pd.Series(edge_d < cleaning["edge_margin_m"], index=df.index)
-    after_edge = near.groupby([df[k] for k in keys], observed=True).cummax().to_numpy()
+    after_edge = near.groupby(groups, observed=True).cummax().to_numpy()
     masks = {
         "settle": df["t"].to_numpy() < cleaning["drop_first_s"],
         "flipped": (np.abs(df["roll"].to_numpy()) > cleaning["max_tilt_rad"])
@@ -72,12 +74,18 @@ def clean(df: pd.DataFrame, hm_bounds: tuple[float, float, float, float], cleani
         "window_past_end": np.isnan(df["advancement"].to_numpy()),
     }
     keep = np.ones(len(df), bool)
-    drops = {"rows_in": int(len(df))}
+    counts = {"rows_in": keep.copy()}
     for reason in DROP_REASONS:
-        drops[reason] = int((keep & masks[reason]).sum())
+        counts[reason] = keep & masks[reason]
         keep &= ~masks[reason]
-    drops["rows_out"] = int(keep.sum())
-    return df[keep].reset_index(drop=True), drops
+    counts["rows_out"] = keep
+    per_episode = (pd.DataFrame(counts).astype(np.int64)
+                   .groupby(groups, observed=True).sum().reset_index())
+    return df[keep].reset_index(drop=True), per_episode
+
+
+def totals(per_episode: pd.DataFrame) -> dict[str, int]:
+    return {k: int(per_episode[k].sum()) for k in ("rows_in", *DROP_REASONS, "rows_out")}
 
 
 def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, drops_json: str):
@@ -85,12 +93,25 @@ def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, dro
     if df.empty:
         raise ValueError(f"{logs_parquet}: log has no rows")
     hm = Heightmap.load(heightmap_path, mmap=True)
-    cleaned, drops = clean(df, hm.bounds, cfg["cleaning"], cfg["advancement"]["window_s"])
+    cleaned, per_episode = clean(df, hm.bounds, cfg["cleaning"], cfg["advancement"]["window_s"])
     # Keep what downstream stages need; joints stay in the log Parquet.
     cols = ["map", "seed", "episode", "t", "x", "y", "z", "roll", "pitch", "yaw", "advancement"]
     write_parquet(out_parquet, cleaned[cols])
     write_json(drops_json, {"log": str(logs_parquet), "window_s": cfg["advancement"]["window_s"],
-                            **drops})
+                            **totals(per_episode),
+                            "episodes": per_episode.astype({"map": str}).to_dict("records")})
+
+
+def summarise_drops(drops_jsons: list[str], out_csv: str) -> pd.DataFrame:
+    """One row per run (map, seed, episode): rows in, dropped per reason, rows out."""
+    from .io import atomic_path
+
+    rows = [r for p in drops_jsons for r in read_json(p)["episodes"]]
+    table = pd.DataFrame(rows, columns=["map", "seed", "episode", "rows_in", *DROP_REASONS,
+                                        "rows_out"])
+    with atomic_path(out_csv) as tmp:
+        table.to_csv(tmp, index=False)
+    return table
 
 
 CALIBRATION_WINDOWS_S = (1.0, 2.0, 3.0)

@@ -48,6 +48,18 @@ def _advancement(a):
     advancement.run(cfg, a.logs, a.heightmap, a.out, a.drops)
 
 
+def _drops_summary(a):
+    from . import advancement
+
+    advancement.summarise_drops(a.drops, a.out)
+
+
+def _trajectories(a):
+    from . import figures
+
+    figures.trajectories(a.heightmap, a.advancement, a.out, a.window_s)
+
+
 def _calibrate(a):
     from . import advancement, config
 
@@ -151,6 +163,16 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--heightmap", required=True)
     s.add_argument("--out", required=True)
     s.add_argument("--drops", required=True, help="JSON of dropped rows by reason")
+
+    s = cmd("drops-summary", _drops_summary, "one table of rows dropped per run and reason")
+    s.add_argument("--drops", nargs="+", required=True, help=".drops.json files")
+    s.add_argument("--out", required=True, help="CSV")
+
+    s = cmd("trajectories", _trajectories, "paths over a map coloured by advancement")
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--advancement", nargs="+", required=True)
+    s.add_argument("--window-s", type=float, default=None)
+    s.add_argument("--out", required=True)
 
     s = cmd("calibrate", _calibrate, "flat-ground advancement per window")
     s.add_argument("--config", required=True)

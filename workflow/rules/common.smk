@@ -79,3 +79,10 @@ def seeds(map_name):
         if map_name == CAL
         else config["simulation"]["seeds"]
     )
+
+
+# Every (map, seed) advancement job of the study, as parallel lists for expand(..., zip).
+ADVANCEMENT_JOBS = {
+    "map": [m for m in STUDY_MAPS for s in seeds(m)],
+    "seed": [s for m in STUDY_MAPS for s in seeds(m)],
+}

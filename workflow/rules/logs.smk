@@ -47,3 +47,39 @@ rule calibrate:
     shell:
         "krocktrav calibrate --config {params.cfg} --logs {input.logs}"
         " --heightmap {input.heights} --out {output} > {log} 2>&1"
+
+
+rule drops_summary:
+    input:
+        expand(
+            f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
+            zip,
+            **ADVANCEMENT_JOBS,
+        ),
+    output:
+        f"{R}/advancement/drops_summary.csv",
+    log:
+        f"{R}/logs/drops_summary.log",
+    conda:
+        "../../envs/simulation.yaml"
+    shell:
+        "krocktrav drops-summary --drops {input} --out {output} > {log} 2>&1"
+
+
+rule trajectories:
+    input:
+        heights=f"{R}/terrain/{{map}}.npy",
+        advancement=lambda w: expand(
+            f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
+        ),
+    output:
+        f"{R}/figures/trajectories/{{map}}.png",
+    log:
+        f"{R}/logs/trajectories/{{map}}.log",
+    conda:
+        "../../envs/terrain.yaml"
+    params:
+        window=config["advancement"]["window_s"],
+    shell:
+        "krocktrav trajectories --heightmap {input.heights} --advancement {input.advancement}"
+        " --window-s {params.window} --out {output} > {log} 2>&1"

@@ -1,6 +1,8 @@
 rule terrain:
     input:
+        # The spec and every file it reads (base specs, imported DEMs).
         spec=spec,
+        data=lambda w: kterrain.spec_inputs(MAPS[w.map].spec_path)[1:],
     output:
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",

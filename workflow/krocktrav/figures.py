@@ -1,0 +1,46 @@
+"""Figures of the campaign: robot paths over each map's hillshade."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .heightmap import Heightmap
+from .io import atomic_path
+
+
+def trajectories(heightmap_path: str, advancement_parquets: list[str], out_png: str,
+                 window_s: float | None = None) -> None:
+    """Every cleaned path of one map over its hillshade, coloured by advancement."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .terrain import hillshade
+
+    hm = Heightmap.load(heightmap_path)
+    frames = [pd.read_parquet(p) for p in advancement_parquets]
+    df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    xmin, xmax, ymin, ymax = hm.bounds
+    aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
+    fig, ax = plt.subplots(figsize=(6.5, 6.5 * aspect + 0.6))
+    # hillshade() puts +y up (row 0 = max y), matching origin="upper" with this extent.
+    ax.imshow(hillshade(hm), cmap="gray", extent=(xmin, xmax, ymin, ymax), origin="upper")
+    if not df.empty:
+        lim = max(0.05, float(np.nanpercentile(np.abs(df["advancement"]), 99)))
+        sc = None
+        for _, run in df.groupby(["seed", "episode"], observed=True):
+            sc = ax.scatter(run["x"], run["y"], c=run["advancement"], s=1.5, cmap="RdYlGn",
+                            vmin=-lim, vmax=lim, linewidths=0)
+        label = "advancement (m)" + (f" over {window_s:g} s" if window_s else "")
+        fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
+    name = hm.meta.get("spec", heightmap_path)
+    ax.set(xlabel="x (m)", ylabel="y (m)", xlim=(xmin, xmax), ylim=(ymin, ymax),
+           title=f"{len(df.groupby(['seed', 'episode'], observed=True)) if len(df) else 0} runs"
+                 f" on {name}")
+    ax.title.set_fontsize(8)
+    fig.tight_layout()
+    with atomic_path(out_png) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
