@@ -141,3 +141,44 @@ def test_interrupted_job_leaves_no_complete_looking_file(small_study, tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not out.exists()
+
+
+def test_killed_campaign_finishes_with_rerun_incomplete(tmp_path):
+    """Kill Snakemake and its jobs mid-campaign: no MCAP that looks complete is corrupt,
+    and `--rerun-incomplete` finishes the campaign."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from krocktrav.logs import read_mcap
+
+    work = copy_project(tmp_path)
+    cfg = yaml.safe_load((work / SMALL).read_text())
+    cfg["simulation"].update(seeds=[0, 1, 2], episodes_per_job=4, episode_s=6.0)
+    (work / "long.yaml").write_text(yaml.safe_dump(cfg))
+    targets = [f"results/small/sim/{m}/seed{s}.mcap" for m in ("small_bumps", "small_steps")
+               for s in (0, 1, 2)]
+    cmd = [sys.executable, "-m", "snakemake", *targets, "--cores", "2", "--configfile",
+           "long.yaml"]
+    proc = subprocess.Popen(cmd, cwd=work, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not any((work / t).exists() for t in targets):
+        time.sleep(0.2)
+    time.sleep(1.0)  # now some jobs are half-way
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = [t for t in targets if (work / t).exists()]
+    assert 0 < len(done) < len(targets), "kill came too early or too late to test anything"
+    for t in done:
+        read_mcap(work / t)  # every file that exists is whole
+    # A killed Snakemake leaves its lock behind: the documented recovery is --unlock first.
+    assert snakemake(work, "--unlock", "--configfile", "long.yaml").returncode == 0
+    res = snakemake(work, *targets, "--cores", "2", "--configfile", "long.yaml",
+                    "--rerun-incomplete")
+    assert res.returncode == 0, res.stderr[-3000:]
+    for t in targets:
+        df, meta = read_mcap(work / t)
+        assert len(meta["episodes"]) == 4
