@@ -40,8 +40,8 @@ def _key(error: jsonschema.ValidationError) -> str:
     path = ".".join(str(p) for p in error.absolute_path)
     if error.validator == "additionalProperties":
         extra = sorted(set(error.instance) - set(error.schema.get("properties", {})))
-        path = ".".join(filter(None, [path, *extra]))
-        return f"unknown key '{path}'"
+        keys = ", ".join(f"'{'.'.join(filter(None, [path, k]))}'" for k in extra)
+        return f"unknown key{'s' if len(extra) > 1 else ''} {keys}"
     if error.validator == "required":
         return f"key '{path or '<top>'}'"
     return f"key '{path}'"

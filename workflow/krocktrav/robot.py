@@ -309,8 +309,13 @@ class Krock:
         self._advance(seconds, walk=True)
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Front girdle position; orientation with the front girdle's roll and pitch and the
+        yaw of the body axis (hind-to-front girdle line). The girdle's own yaw swings about
+        +-17 deg with the spine wave, which would rotate patches and shrink advancement."""
         pos, orn = self._base_state()
-        return np.array(pos) - _rotate(orn, self._com_offset), np.array(orn)
+        roll, pitch, _ = self.client.getEulerFromQuaternion(orn)
+        body = self.client.getQuaternionFromEuler([roll, pitch, self._heading()])
+        return np.array(pos) - _rotate(orn, self._com_offset), np.array(body)
 
     def joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray]:
         st = self.client.getJointStates(self.body, self.joint_ids)

@@ -52,6 +52,15 @@ CAL = config["maps"]["calibration"]
 STUDY_MAPS = ROLES["train"] + ROLES["validation"] + ROLES["test"]
 SWEEP = list(range(len(config["train"]["sweep"])))
 
+# The package's own source: a rule lists the modules it runs as inputs, so editing a
+# stage's code reruns that stage and what follows (checksummed: touching is not editing).
+PKG = os.path.dirname(kterrain.__file__)
+
+
+def code(*modules):
+    return [os.path.join(PKG, f"{m}.py") for m in modules]
+
+
 # Faster CPU training: no page-fault storms from glibc returning memory (platform.md).
 TORCH_ENV = "MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=4294967296"
 

@@ -3,6 +3,8 @@ rule mlflow_init:
         f"{R}/mlflow/study.json",
     log:
         f"{R}/logs/mlflow_init.log",
+    group:
+        "prep"
     conda:
         "../../envs/learning.yaml"
     params:
@@ -13,6 +15,7 @@ rule mlflow_init:
 
 rule train:
     input:
+        code=code("train", "models", "dataset", "metrics"),
         train=f"{R}/dataset/train.parquet",
         validation=f"{R}/dataset/validation.parquet",
         study=f"{R}/mlflow/study.json",
@@ -48,6 +51,8 @@ rule select:
         f"{R}/models/selected.json",
     log:
         f"{R}/logs/select.log",
+    group:
+        "post"
     conda:
         "../../envs/learning.yaml"
     params:
@@ -58,6 +63,7 @@ rule select:
 
 rule evaluate:
     input:
+        code=code("evaluate", "train", "models", "metrics"),
         selected=f"{R}/models/selected.json",
         test=f"{R}/dataset/test_{{map}}.parquet",
         study=f"{R}/mlflow/study.json",
@@ -65,6 +71,8 @@ rule evaluate:
         f"{R}/evaluation/{{map}}.json",
     log:
         f"{R}/logs/evaluate/{{map}}.log",
+    group:
+        "post"
     conda:
         "../../envs/learning.yaml"
     threads: config["train"]["threads"]

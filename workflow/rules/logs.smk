@@ -1,20 +1,24 @@
 rule logs:
     input:
-        f"{R}/sim/{{map}}/seed{{seed}}.mcap",
+        code=code("logs"),
+        mcap=f"{R}/sim/{{map}}/seed{{seed}}.mcap",
     output:
         f"{R}/logs/{{map}}/seed{{seed}}.parquet",
     log:
         f"{R}/logs/logs/{{map}}/seed{{seed}}.log",
+    group:
+        "sim"
     conda:
         "../../envs/simulation.yaml"
     resources:
         mem_mb=1000,
     shell:
-        "krocktrav logs --mcap {input} --out {output} > {log} 2>&1"
+        "krocktrav logs --mcap {input.mcap} --out {output} > {log} 2>&1"
 
 
 rule advancement:
     input:
+        code=code("advancement"),
         logs=f"{R}/logs/{{map}}/seed{{seed}}.parquet",
         heights=f"{R}/terrain/{{map}}.npy",
     output:
@@ -22,6 +26,8 @@ rule advancement:
         drops=f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
     log:
         f"{R}/logs/advancement/{{map}}/seed{{seed}}.log",
+    group:
+        "sim"
     conda:
         "../../envs/simulation.yaml"
     params:
@@ -34,12 +40,15 @@ rule advancement:
 
 rule calibrate:
     input:
+        code=code("advancement"),
         logs=expand(f"{R}/logs/{CAL}/seed{{seed}}.parquet", seed=seeds(CAL)),
         heights=f"{R}/terrain/{CAL}.npy",
     output:
         f"{R}/calibration.json",
     log:
         f"{R}/logs/calibrate.log",
+    group:
+        "prep"
     conda:
         "../../envs/simulation.yaml"
     params:
@@ -68,6 +77,7 @@ rule drops_summary:
 
 rule trajectories:
     input:
+        code=code("figures"),
         heights=f"{R}/terrain/{{map}}.npy",
         advancement=lambda w: expand(
             f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)

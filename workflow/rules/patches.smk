@@ -1,5 +1,6 @@
 rule patches:
     input:
+        code=code("patches"),
         heights=f"{R}/terrain/{{map}}.npy",
         advancement=lambda w: expand(
             f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
@@ -14,6 +15,8 @@ rule patches:
         f"{R}/logs/patches/{{map}}.log",
     benchmark:
         f"{R}/benchmarks/patches/{{map}}.tsv"
+    group:
+        "prep"
     conda:
         "../../envs/simulation.yaml"
     resources:
@@ -30,6 +33,7 @@ rule patches:
 rule dataset:
     input:
         expand(f"{R}/patches/{{map}}/samples.parquet", map=STUDY_MAPS),
+        code=code("dataset"),
     output:
         train=f"{R}/dataset/train.parquet",
         validation=f"{R}/dataset/validation.parquet",
@@ -37,6 +41,8 @@ rule dataset:
         card=f"{R}/dataset/card.json",
     log:
         f"{R}/logs/dataset.log",
+    group:
+        "prep"
     conda:
         "../../envs/simulation.yaml"
     params:

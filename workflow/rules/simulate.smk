@@ -1,5 +1,6 @@
 rule simulate:
     input:
+        code=code("simulate", "robot", "heightfield", "heightmap", "io"),
         heights=f"{R}/terrain/{{map}}.npy",
         urdf=config["robot"]["urdf"],
     output:
@@ -8,6 +9,8 @@ rule simulate:
         f"{R}/logs/simulate/{{map}}/seed{{seed}}.log",
     benchmark:
         f"{R}/benchmarks/simulate/{{map}}/seed{{seed}}.tsv"
+    group:
+        "sim"
     conda:
         "../../envs/simulation.yaml"
     threads: 1

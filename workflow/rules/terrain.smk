@@ -1,5 +1,6 @@
 rule terrain:
     input:
+        code=code("terrain", "heightmap", "io"),
         # The spec and every file it reads (base specs, imported DEMs).
         spec=spec,
         data=lambda w: kterrain.spec_inputs(MAPS[w.map].spec_path)[1:],
@@ -9,6 +10,8 @@ rule terrain:
         preview=f"{R}/terrain/{{map}}.png",
     log:
         f"{R}/logs/terrain/{{map}}.log",
+    group:
+        "sim"
     conda:
         "../../envs/terrain.yaml"
     params:
@@ -20,12 +23,15 @@ rule terrain:
 
 rule contact_sheet:
     input:
-        expand(f"{R}/terrain/{{map}}.npy", map=STUDY_MAPS + [CAL]),
+        code=code("terrain"),
+        heights=expand(f"{R}/terrain/{{map}}.npy", map=STUDY_MAPS + [CAL]),
     output:
         f"{R}/terrain/contact_sheet.png",
     log:
         f"{R}/logs/terrain/contact_sheet.log",
+    group:
+        "post"
     conda:
         "../../envs/terrain.yaml"
     shell:
-        "krocktrav contact-sheet --inputs {input} --out {output} > {log} 2>&1"
+        "krocktrav contact-sheet --inputs {input.heights} --out {output} > {log} 2>&1"
