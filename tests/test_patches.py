@@ -16,7 +16,7 @@ def test_geometry_from_robot_and_calibration():
     assert geo.behind_m == 0.36 and abs(geo.ahead_m - 0.84) < 1e-12
     assert geo.pixels == 61
     longer = geometry(ROBOT, {"max_advancement_m": 1.0}, 0.02)
-    assert longer.pixels == 76
+    assert longer.pixels == 77  # 18 behind + 57 ahead + 1 is even: one more ahead
 
 
 def test_vectorised_cut_equals_the_loop_on_a_non_square_map():

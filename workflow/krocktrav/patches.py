@@ -2,16 +2,19 @@
 
 Layout (docs/patches.md): the robot moves left to right. Column c samples the point
 ``s = -behind_m + c * res`` metres along the heading from the pose, row r the point
-``l = (rows - 1) / 2 * res - r * res`` metres to the robot's left (row 0 is the left
-edge). ``behind_m`` is the body behind the pose (measured length minus the head offset),
-``ahead_m`` the head plus the calibrated maximum flat-ground advancement over the
-window. Patches are square. Heights are relative to the terrain height at the pose
-itself (bilinear), not at the patch centre.
+``l = (pixels - 1) / 2 * res - r * res`` metres to the robot's left (row 0 is the left
+edge). ``behind_m`` covers the body behind the pose (measured length minus the head
+offset), ``ahead_m`` the head plus the calibrated maximum flat-ground advancement over
+the window; both are rounded up to whole pixels so that the pose falls exactly on pixel
+``(pose_row, pose_col)``. Patches are square with an odd side. Heights are relative to
+the terrain height at the pose itself (bilinear), not at the patch centre.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -22,85 +25,185 @@ import pandas as pd
 from .heightmap import Heightmap
 from .io import write_json, write_npy, write_parquet
 
-# cv2.remap needs map dimensions below 32767 rows: cut in blocks of patches.
-_MAX_ROWS = 32000
+# A patch pixel is inside the map when its map coordinate lies in [0, n - 1] up to this
+# many pixels: points on the last sample must not flip to "outside" through rounding.
+_EDGE_EPS_PX = 1e-6
+# Patches post-processed together: small enough to stay in cache after warping.
+_BLOCK = 128
 
 
 @dataclass(frozen=True)
 class PatchGeometry:
     resolution_m: float
-    behind_m: float
-    ahead_m: float
-    pixels: int  # patches are pixels x pixels
+    behind_m: float  # whole pixels: behind_px * resolution_m
+    ahead_m: float  # whole pixels: ahead_px * resolution_m
+    pixels: int  # patches are pixels x pixels, pixels = behind_px + ahead_px + 1 (odd)
+    required_behind_m: float = 0.0  # before rounding up to whole pixels
+    required_ahead_m: float = 0.0
 
     @property
-    def pose_col(self) -> float:
-        return self.behind_m / self.resolution_m
+    def pose_col(self) -> int:
+        return int(round(self.behind_m / self.resolution_m))
+
+    @property
+    def pose_row(self) -> int:
+        return (self.pixels - 1) // 2
+
+    @property
+    def half_width_m(self) -> float:
+        """Lateral reach on either side of the heading line."""
+        return (self.pixels - 1) / 2 * self.resolution_m
 
     def offsets(self) -> tuple[np.ndarray, np.ndarray]:
         """Forward (s) and leftward (l) offsets in metres of every pixel, shape (pixels, pixels)."""
         n, res = self.pixels, self.resolution_m
         forward = -self.behind_m + np.arange(n) * res
-        left = (n - 1) / 2 * res - np.arange(n) * res
+        left = self.half_width_m - np.arange(n) * res
         return np.meshgrid(forward, left)  # S[r, c] = forward[c], L[r, c] = left[r]
 
 
 def geometry(robot_geometry: dict, calibration: dict, resolution_m: float) -> PatchGeometry:
+    """Patch extent from the robot's measured body and the calibrated reach.
+
+    behind = body length - head offset (the body behind the pose); ahead = head offset +
+    calibrated maximum flat-ground advancement over the window. Pixels = extent /
+    resolution, each side rounded up; one pixel is added ahead if needed to make the side
+    odd, so the heading line runs through the middle row.
+    """
     behind = robot_geometry["length_m"] - robot_geometry["head_offset_m"]
     ahead = robot_geometry["head_offset_m"] + calibration["max_advancement_m"]
-    if behind <= 0 or ahead <= 0:
-        raise ValueError(f"patch geometry: behind {behind} m and ahead {ahead} m must be > 0 "
-                         f"(robot {robot_geometry}, calibration max advancement "
-                         f"{calibration['max_advancement_m']} m)")
-    pixels = int(round((behind + ahead) / resolution_m)) + 1
-    return PatchGeometry(resolution_m, behind, ahead, pixels)
+    if not (behind > 0 and ahead > 0 and resolution_m > 0):
+        raise ValueError(f"patch geometry: behind {behind} m, ahead {ahead} m and resolution "
+                         f"{resolution_m} m must be > 0 (robot {robot_geometry}, calibration "
+                         f"max advancement {calibration['max_advancement_m']} m)")
+    behind_px = math.ceil(behind / resolution_m - 1e-9)
+    ahead_px = math.ceil(ahead / resolution_m - 1e-9)
+    ahead_px += (behind_px + ahead_px) % 2
+    return PatchGeometry(resolution_m, behind_px * resolution_m, ahead_px * resolution_m,
+                         behind_px + ahead_px + 1, behind, ahead)
 
 
-def cut(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, geo: PatchGeometry,
+def _check_poses(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
+    if not (len(x) == len(y) == len(yaw)):
+        raise ValueError(f"poses: x, y, yaw lengths differ ({len(x)}, {len(y)}, {len(yaw)})")
+    bad = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(yaw))
+    if bad.any():
+        raise ValueError(f"poses: {int(bad.sum())} of {len(x)} have a NaN or infinite x, y or "
+                         f"yaw (first at index {int(np.argmax(bad))})")
+    xmin, xmax, ymin, ymax = hm.bounds
+    off = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
+    if off.any():
+        i = int(np.argmax(off))
+        raise ValueError(f"poses: {int(off.sum())} of {len(x)} lie outside the map "
+                         f"x [{xmin}, {xmax}], y [{ymin}, {ymax}] m (first: index {i} at "
+                         f"({x[i]:.3f}, {y[i]:.3f})); drop them first (patches.run counts them)")
+
+
+def affine(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray,
+           geo: PatchGeometry) -> np.ndarray:
+    """Per pose, the 2x3 matrix taking patch pixel (c, r) to fractional map pixel (col, row).
+
+    From wx = x + s cos - l sin, wy = y + s sin + l cos with s = -behind + c res and
+    l = half - r res, divided by the map resolution (this is where a map of another
+    resolution is resampled to the patch resolution).
+    """
+    k = geo.resolution_m / hm.resolution
+    c, s = np.cos(yaw), np.sin(yaw)
+    b, h = geo.behind_m, geo.half_width_m
+    m = np.empty((len(x), 2, 3))
+    m[:, 0, 0], m[:, 0, 1] = k * c, k * s
+    m[:, 1, 0], m[:, 1, 1] = k * s, -k * c
+    m[:, 0, 2] = (x - hm.origin[0] - b * c - h * s) / hm.resolution
+    m[:, 1, 2] = (y - hm.origin[1] - b * s + h * c) / hm.resolution
+    return m
+
+
+def _edge_patches(m: np.ndarray, p: int, shape: tuple[int, int]) -> np.ndarray:
+    """Patches with a corner off the map: only those can have outside pixels (convexity)."""
+    ny, nx = shape
+    corners = np.array([[0, 0, 1], [p - 1, 0, 1], [0, p - 1, 1], [p - 1, p - 1, 1]], float)
+    cc = m @ corners.T  # (n, 2, 4): col and row of the four corners
+    hi = np.array([nx - 1, ny - 1])[None, :, None] + _EDGE_EPS_PX
+    return ((cc < -_EDGE_EPS_PX) | (cc > hi)).any(axis=(1, 2))
+
+
+def cut(hm: Heightmap, x, y, yaw, geo: PatchGeometry,
         fill_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Patches (n, pixels, pixels) float32 relative to the height at each pose, and the
-    fraction of each patch that fell outside the map (those pixels hold `fill_m`)."""
+    fraction of each patch that fell outside the map (those pixels hold `fill_m`).
+
+    Bilinear sub-pixel sampling of the map's own float32 array (the one the simulator was
+    given). One cv2.warpAffine per patch: OpenCV computes the rotated coordinates itself,
+    so no coordinate arrays are built; the per-pixel work is all in C. Poses outside the
+    map raise (run() drops and counts them before cutting).
+    """
     x, y, yaw = (np.asarray(v, dtype=np.float64).reshape(-1) for v in (x, y, yaw))
+    _check_poses(hm, x, y, yaw)
     n, p = len(x), geo.pixels
-    S, L = geo.offsets()
     out = np.empty((n, p, p), np.float32)
-    outside = np.empty(n, np.float32)
-    per_block = max(1, _MAX_ROWS // p)
+    outside = np.zeros(n, np.float32)
+    if n == 0:
+        return out, outside
     heights = np.ascontiguousarray(hm.heights, dtype=np.float32)
-    for b in range(0, n, per_block):
-        sl = slice(b, min(n, b + per_block))
-        c, s = np.cos(yaw[sl])[:, None, None], np.sin(yaw[sl])[:, None, None]
-        wx = x[sl, None, None] + S * c - L * s
-        wy = y[sl, None, None] + S * s + L * c
-        col, row = hm.to_pixel(wx, wy)
-        block = cv2.remap(heights, col.astype(np.float32).reshape(-1, p),
-                          row.astype(np.float32).reshape(-1, p), cv2.INTER_LINEAR,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=float("nan"))
-        out[sl] = block.reshape(-1, p, p)
-    out -= hm.height_at(x, y).astype(np.float32)[:, None, None]
-    nan = np.isnan(out)
-    outside[:] = nan.mean(axis=(1, 2))
-    out[nan] = fill_m
+    m = affine(hm, x, y, yaw, geo)
+    h0 = hm.height_at(x, y).astype(np.float32)
+    edge = _edge_patches(m, p, hm.shape)
+    grid = np.arange(p, dtype=np.float64)
+    ny, nx = hm.shape
+    centre = np.array([(nx - 1) / 2, (ny - 1) / 2])  # the map's middle, in pixels
+    half = centre + _EDGE_EPS_PX
+    # BORDER_REPLICATE = the clamped bilinear of Heightmap.height_at; pixels beyond the
+    # edge are overwritten with the fill below, so the border choice only matters on it.
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    size, border, warp = (p, p), cv2.BORDER_REPLICATE, cv2.warpAffine
+    for b in range(0, n, _BLOCK):
+        e = min(n, b + _BLOCK)
+        for i in range(b, e):
+            warp(heights, m[i], size, dst=out[i], flags=flags, borderMode=border)
+        blk = out[b:e]
+        np.subtract(blk, h0[b:e, None, None], out=blk)  # while the block is in cache
+        ei = np.flatnonzero(edge[b:e]) + b
+        if len(ei):
+            # col[r, c] = m00 c + m01 r + m02 (row likewise), centred on the map's middle:
+            # outside iff |col - mid| > half; outer sums of two vectors, no (p, p) products.
+            me = m[ei]
+            mid = me[:, :, 2] - centre  # (k, 2)
+            off = None
+            for a in (0, 1):
+                along = me[:, a, 0, None] * grid  # varies with the column
+                across = me[:, a, 1, None] * grid + mid[:, a, None]  # varies with the row
+                v = np.abs(across[:, :, None] + along[:, None, :]) > half[a]
+                off = v if off is None else off | v
+            for j, i in enumerate(ei):
+                np.copyto(out[i], fill_m, where=off[j])
+            outside[ei] = np.count_nonzero(off, axis=(1, 2)) / (p * p)
     return out, outside
 
 
 def cut_loop(hm: Heightmap, x, y, yaw, geo: PatchGeometry, fill_m: float = 0.0) -> np.ndarray:
     """The straightforward one-patch-at-a-time version (benchmark baseline and test oracle)."""
     S, L = geo.offsets()
+    ny, nx = hm.shape
     out = []
     for xi, yi, ti in zip(x, y, yaw, strict=True):
         wx = xi + S * np.cos(ti) - L * np.sin(ti)
         wy = yi + S * np.sin(ti) + L * np.cos(ti)
         col, row = hm.to_pixel(wx, wy)
-        ny, nx = hm.shape
-        inside = (col >= 0) & (col <= nx - 1) & (row >= 0) & (row <= ny - 1)
+        e = _EDGE_EPS_PX
+        inside = (col >= -e) & (col <= nx - 1 + e) & (row >= -e) & (row <= ny - 1 + e)
         patch = np.where(inside, hm.height_at(wx, wy) - hm.height_at(xi, yi), fill_m)
         out.append(patch.astype(np.float32))
-    return np.stack(out)
+    return np.stack(out) if out else np.empty((0, geo.pixels, geo.pixels), np.float32)
 
 
 def subsample(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
-    """Keep the first pose of every 1 / rate_hz simulated seconds of each episode."""
+    """Keep the first pose of every 1 / rate_hz simulated seconds of each episode.
+
+    Consecutive 50 Hz poses see nearly the same patch and label; keeping fewer makes the
+    samples closer to independent. A rate at or above the pose rate keeps every pose.
+    """
+    if not rate_hz > 0:
+        raise ValueError(f"patches.rate_hz must be > 0, got {rate_hz}")
     bins = np.floor(df["t"].to_numpy() * rate_hz + 1e-9).astype(np.int64)
     keys = [k for k in ("map", "seed", "episode") if k in df.columns]
     first = ~pd.DataFrame({**{k: df[k].to_numpy() for k in keys}, "bin": bins}).duplicated()
@@ -108,41 +211,87 @@ def subsample(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
 
 
 def threshold_m(patches_cfg: dict, calibration: dict) -> float:
-    if patches_cfg["threshold_m"] is not None:
-        return float(patches_cfg["threshold_m"])
-    return float(patches_cfg["threshold_fraction"] * calibration["mean_advancement_m"])
+    """Traversable iff advancement > this. Default: threshold_fraction x the calibrated
+    mean flat-ground advancement over the window (0.28: the reference's 0.20 m of 0.71 m)."""
+    if patches_cfg.get("threshold_m") is not None:
+        thr = float(patches_cfg["threshold_m"])
+    else:
+        thr = float(patches_cfg["threshold_fraction"] * calibration["mean_advancement_m"])
+    if thr >= calibration["max_advancement_m"]:
+        raise ValueError(f"label threshold {thr:.3f} m >= the calibrated maximum flat-ground "
+                         f"advancement {calibration['max_advancement_m']:.3f} m over "
+                         f"{calibration['window_s']} s: no sample could be traversable")
+    return thr
+
+
+def _read_runs(paths: list[str]) -> tuple[pd.DataFrame, list[str]]:
+    frames, empty = [], []
+    for p in paths:
+        if not Path(p).exists():
+            raise FileNotFoundError(f"advancement table {p} does not exist")
+        f = pd.read_parquet(p)
+        (frames if len(f) else empty).append(f if len(f) else str(p))
+    df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    return df, empty
 
 
 def run(cfg: dict, heightmap_path: str, advancement_parquets: list[str], calibration_path: str,
-        out_dir: str) -> None:
+        out_dir: str, robot_geometry: dict | None = None) -> dict:
+    """Cut and label the patches of one map; returns what geometry.json holds.
+
+    `robot_geometry` overrides the body measured from the URDF (tests)."""
     from .advancement import load_calibration
-    from .robot import body_geometry
 
     pcfg = cfg["patches"]
     hm = Heightmap.load(heightmap_path)
     cal = load_calibration(calibration_path)
-    geo = geometry(body_geometry(cfg["robot"]["urdf"]), cal, pcfg["resolution_m"])
-    frames = [pd.read_parquet(p) for p in advancement_parquets]
-    df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    if robot_geometry is None:
+        from .robot import body_geometry
+
+        robot_geometry = body_geometry(cfg["robot"]["urdf"])
+    geo = geometry(robot_geometry, cal, pcfg["resolution_m"])
+    thr = threshold_m(pcfg, cal)
+    df, empty = _read_runs(advancement_parquets)
     if df.empty:
-        raise ValueError(f"no clean poses in {advancement_parquets}: nothing to cut "
+        raise ValueError(f"no clean poses in any of {advancement_parquets}: nothing to cut "
                          f"(see the .drops.json beside them)")
+    poses_in = len(df)
     df = subsample(df, pcfg["rate_hz"])
     xmin, xmax, ymin, ymax = hm.bounds
-    on_map = ((df["x"] >= xmin) & (df["x"] <= xmax) & (df["y"] >= ymin) & (df["y"] <= ymax))
-    skipped = {"pose_outside_map": int((~on_map).sum())}
-    df = df[on_map.to_numpy()].reset_index(drop=True)
+    xs, ys = df["x"].to_numpy(), df["y"].to_numpy()
+    finite = np.isfinite(xs) & np.isfinite(ys) & np.isfinite(df["yaw"].to_numpy())
+    on_map = finite & (xs >= xmin) & (xs <= xmax) & (ys >= ymin) & (ys <= ymax)
+    skipped = {"empty_runs": len(empty), "pose_not_finite": int((~finite).sum()),
+               "pose_outside_map": int((finite & ~on_map).sum())}
+    df = df[on_map].reset_index(drop=True)
+    if df.empty:
+        raise ValueError(f"{heightmap_path}: every pose is off the map or not finite "
+                         f"({skipped}); the advancement tables do not belong to this map?")
     patches, outside = cut(hm, df["x"], df["y"], df["yaw"], geo, pcfg["fill_m"])
-    thr = threshold_m(pcfg, cal)
+    keep = outside <= pcfg["max_outside_fraction"]
+    skipped["too_far_outside_map"] = int((~keep).sum())
+    if not keep.all():
+        patches, outside, df = patches[keep], outside[keep], df[keep].reset_index(drop=True)
     samples = df[["map", "seed", "episode", "t", "x", "y", "yaw", "advancement"]].copy()
     samples["label"] = (samples["advancement"] > thr).astype(np.int8)
     samples["outside_fraction"] = outside
     out = Path(out_dir)
     write_npy(out / "patches.npy", patches)
     write_parquet(out / "samples.parquet", samples)
-    write_json(out / "geometry.json", {**asdict(geo), "threshold_m": thr,
-                                       "window_s": cal["window_s"], "skipped": skipped,
-                                       "samples": int(len(samples))})
+    info = {**asdict(geo), "pose_row": geo.pose_row, "pose_col": geo.pose_col,
+            "threshold_m": thr, "window_s": cal["window_s"],
+            "max_advancement_m": cal["max_advancement_m"], "fill_m": pcfg["fill_m"],
+            "rate_hz": pcfg["rate_hz"], "robot": robot_geometry, "poses_in": poses_in,
+            "poses_subsampled": int(len(on_map)), "skipped": skipped,
+            "empty_run_files": empty, "samples": int(len(samples)),
+            "traversable": int(samples["label"].sum()),
+            "with_outside_pixels": int((outside > 0).sum())}
+    write_json(out / "geometry.json", info)
+    # The rule's log: skips are reported, never silent.
+    print(f"patches {out}: {len(samples)} samples ({info['traversable']} traversable) from "
+          f"{poses_in} poses at {pcfg['rate_hz']} Hz; {geo.pixels}x{geo.pixels} px; "
+          f"skipped {skipped}", file=sys.stderr)
+    return info
 
 
 def load(patch_dir: str | os.PathLike, mmap: bool = True) -> tuple[np.ndarray, pd.DataFrame]:

@@ -91,7 +91,13 @@ properties:
         default: 0.28
         description: threshold = fraction x calibrated flat-ground advancement (0.20 m of 0.71 m in the reference)
       fill_m: {type: number, default: 0.0, description: height (relative to the pose) given to pixels outside the map}
-      resolution_m: {type: number, exclusiveMinimum: 0, default: 0.02, description: patch pixel size; maps of any resolution are resampled to it}
+      resolution_m: {type: number, exclusiveMinimum: 0, default: 0.02, description: patch pixel size; maps of any resolution are resampled to it (bilinear); pixels = extent / resolution}
+      max_outside_fraction:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 1.0
+        description: samples whose patch has a larger share of pixels off the map are dropped and counted (1 keeps all; outside_fraction flags them)
   dataset:
     type: object
     additionalProperties: false
