@@ -32,7 +32,7 @@ rule patches:
 
 rule dataset:
     input:
-        expand(f"{R}/patches/{{map}}/samples.parquet", map=STUDY_MAPS),
+        samples=expand(f"{R}/patches/{{map}}/samples.parquet", map=STUDY_MAPS),
         code=code("dataset"),
     output:
         train=f"{R}/dataset/train.parquet",
@@ -47,7 +47,7 @@ rule dataset:
         "../../envs/simulation.yaml"
     params:
         cfg=cfg("dataset", "maps"),
-        dirs=lambda w, input: [os.path.dirname(f) for f in input],
+        dirs=lambda w, input: [os.path.dirname(f) for f in input.samples],
         out_dir=lambda w, output: os.path.dirname(output.card),
     shell:
         "krocktrav dataset --config {params.cfg} --patches {params.dirs}"
