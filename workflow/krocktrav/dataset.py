@@ -1,19 +1,25 @@
 """Dataset assembly: which samples of which map go to train, validation and each test set.
 
 A split is an index (samples.parquet rows with the map's patch folder), not a copy: the
-patches stay in each map's patches.npy and load by memory map.
+patches stay in each map's patches.npy and load by memory map. Every build writes a
+dataset card: card.json, card.md, advancement.png (histograms) and gallery.png.
 """
 
 from __future__ import annotations
 
 import fnmatch
+import sys
 import zlib
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .io import write_json, write_parquet
+from .io import atomic_path, read_json, write_json, write_parquet
+
+GALLERY_PER_CLASS = 8
+# geometry.json keys that must agree between maps: one model reads every split.
+_SHARED_GEOMETRY = ("pixels", "resolution_m", "behind_m", "ahead_m", "threshold_m", "window_s")
 
 
 def match(names: list[str], patterns: list[str]) -> list[str]:
@@ -25,7 +31,8 @@ def roles(
 ) -> dict[str, list[str]]:
     """train / validation / test map names from the config's glob patterns.
 
-    A map may have one role only: test maps are never trained or validated on.
+    A map may have one role only: test maps are never trained or validated on. With
+    validation_by = "maps" the maps matching maps.validation are held out of training.
     """
     test = match(map_names, maps_cfg["test"])
     val = match(map_names, maps_cfg.get("validation", [])) if validation_by == "maps" else []
@@ -39,63 +46,260 @@ def roles(
 
 
 def _run_is_validation(df: pd.DataFrame, fraction: float, seed: int) -> np.ndarray:
-    """Hold out whole runs (map, seed, episode), chosen by a stable hash, not by position."""
+    """Hold out round(fraction x runs) whole runs (map, seed, episode), at least one.
+
+    Runs are ranked by a stable hash of their key (not by position, so no map or time
+    order leaks in) and the first ones taken: the share is exact even with few runs, and
+    adding runs moves few others between the sets.
+    """
     keys = df["map"].astype(str) + "/" + df["seed"].astype(str) + "/" + df["episode"].astype(str)
     codes, uniques = pd.factorize(keys)
+    if len(uniques) < 2:
+        raise ValueError(f"dataset.validation_by 'runs' needs at least 2 training runs, "
+                         f"got {len(uniques)}")
     h = np.array([zlib.crc32(f"{seed}:{u}".encode()) for u in uniques], dtype=np.uint64)
-    return (h[codes] % 10_000) < fraction * 10_000
+    k = min(len(uniques) - 1, max(1, round(fraction * len(uniques))))
+    held = np.zeros(len(uniques), bool)
+    held[np.argsort(h, kind="stable")[:k]] = True
+    return held[codes]
+
+
+def _read_map(d: Path) -> tuple[pd.DataFrame, dict]:
+    for f in ("samples.parquet", "geometry.json", "patches.npy"):
+        if not (d / f).exists():
+            raise FileNotFoundError(f"patch folder {d} has no {f} (run `krocktrav patches` first)")
+    s = pd.read_parquet(d / "samples.parquet")
+    geo = read_json(d / "geometry.json")
+    n = np.load(d / "patches.npy", mmap_mode="r").shape[0]
+    if n != len(s):
+        raise ValueError(f"{d}: patches.npy has {n} patches but samples.parquet {len(s)} rows")
+    return s.assign(patch_dir=str(d), index=np.arange(len(s))), geo
+
+
+def _check_geometry(geos: dict[str, dict]) -> dict:
+    first_map, first = next(iter(geos.items()))
+    for m, g in geos.items():
+        diff = {k: (first.get(k), g.get(k)) for k in _SHARED_GEOMETRY if g.get(k) != first.get(k)}
+        if diff:
+            raise ValueError(f"patch geometry of map {m} differs from {first_map}: {diff}")
+    return {k: first.get(k) for k in _SHARED_GEOMETRY}
+
+
+def _split_stats(s: pd.DataFrame) -> dict:
+    lab = s["label"].to_numpy()
+    return {
+        "samples": int(len(s)),
+        "traversable": int(lab.sum()),
+        "not_traversable": int(len(lab) - lab.sum()),
+        "traversable_fraction": float(lab.mean()) if len(lab) else float("nan"),
+        "runs": int(s[["map", "seed", "episode"]].drop_duplicates().shape[0]),
+        "maps": sorted(s["map"].astype(str).unique().tolist()),
+    }
+
+
+def _map_stats(s: pd.DataFrame, geo: dict, role: str) -> dict:
+    adv = s["advancement"].to_numpy()
+    out = s["outside_fraction"].to_numpy() if "outside_fraction" in s else np.zeros(len(s))
+    return {
+        "role": role,
+        **{k: v for k, v in _split_stats(s).items() if k != "maps"},
+        "advancement_m": {q: float(np.percentile(adv, p)) if len(adv) else None
+                          for q, p in (("p5", 5), ("p50", 50), ("p95", 95))},
+        "with_outside_pixels": int((out > 0).sum()),
+        "skipped": geo.get("skipped", {}),
+    }
 
 
 def build(cfg: dict, patch_dirs: list[str], out_dir: str) -> dict:
+    """Write train / validation / test_<map> index tables and the dataset card."""
     dcfg = cfg["dataset"]
-    by_map = {}
+    if not patch_dirs:
+        raise ValueError("dataset: no patch folders given")
+    by_map: dict[str, pd.DataFrame] = {}
+    geos: dict[str, dict] = {}
     for d in patch_dirs:
-        s = pd.read_parquet(Path(d) / "samples.parquet")
-        by_map[Path(d).name] = s.assign(patch_dir=str(d), index=np.arange(len(s)))
+        name = Path(d).name
+        if name in by_map:
+            raise ValueError(f"dataset: map {name} given twice ({d})")
+        by_map[name], geos[name] = _read_map(Path(d))
+    shared = _check_geometry(geos)
     r = roles(list(by_map), cfg["maps"], dcfg["validation_by"])
+    role_of = {m: role for role, ms in r.items() for m in ms}
+    unused = sorted(set(by_map) - set(role_of))
+    empty = sorted(m for m, s in by_map.items() if s.empty)
+    if empty:
+        raise ValueError(f"dataset: maps {empty} have no samples (see their geometry.json)")
+    if not r["train"]:
+        raise ValueError(f"dataset: no training map among {sorted(by_map)}")
     out = Path(out_dir)
     splits: dict[str, pd.DataFrame] = {}
     train = pd.concat([by_map[m] for m in r["train"]], ignore_index=True)
     if dcfg["validation_by"] == "runs":
         is_val = _run_is_validation(train, dcfg["validation_fraction"], dcfg["seed"])
-        splits["validation"] = train[is_val]
         splits["train"] = train[~is_val]
+        splits["validation"] = train[is_val]
     else:
         splits["train"] = train
         splits["validation"] = pd.concat([by_map[m] for m in r["validation"]], ignore_index=True)
     for m in r["test"]:
         splits[f"test_{m}"] = by_map[m]
-    card = {"roles": r, "validation_by": dcfg["validation_by"], "splits": {}}
     for name, s in splits.items():
         if s.empty:
-            raise ValueError(f"dataset split '{name}' is empty (maps {r})")
+            raise ValueError(f"dataset split '{name}' is empty (maps {r}, validation by "
+                             f"{dcfg['validation_by']}: too few runs for the fraction?)")
+    for name, s in splits.items():
         write_parquet(out / f"{name}.parquet", s.reset_index(drop=True))
-        card["splits"][name] = {
-            "samples": int(len(s)),
-            "traversable": int(s["label"].sum()),
-            "traversable_fraction": float(s["label"].mean()),
-            "maps": sorted(s["map"].astype(str).unique().tolist()),
-        }
+    card = {
+        "roles": r,
+        "unused_maps": unused,
+        "validation_by": dcfg["validation_by"],
+        "validation_fraction": dcfg["validation_fraction"] if dcfg["validation_by"] == "runs"
+        else None,
+        "geometry": shared,
+        "splits": {name: _split_stats(s) for name, s in splits.items()},
+        "maps": {m: _map_stats(by_map[m], geos[m], role_of.get(m, "unused")) for m in by_map},
+        "files": {"card_md": "card.md", "histogram": "advancement.png",
+                  "gallery": "gallery.png"},
+    }
+    _histograms(splits, shared["threshold_m"], out / "advancement.png")
+    _gallery(splits["train"], shared, out / "gallery.png", dcfg["seed"])
+    with atomic_path(out / "card.md") as tmp:
+        tmp.write_text(card_markdown(card))
     write_json(out / "card.json", card)
+    print(f"dataset {out}: " + ", ".join(f"{k} {v['samples']}" for k, v in card["splits"].items())
+          + (f"; maps with no role, not used: {unused}" if unused else ""), file=sys.stderr)
     return card
+
+
+def card_markdown(card: dict) -> str:
+    g = card["geometry"]
+    val = (f"held-out runs ({card['validation_fraction']:.0%} of the training runs, by hash)"
+           if card["validation_by"] == "runs" else f"held-out maps {card['roles']['validation']}")
+    lines = [
+        "# Dataset card", "",
+        f"Patches {g['pixels']}x{g['pixels']} px at {g['resolution_m']} m/px: "
+        f"{g['behind_m']:.2f} m behind the pose, {g['ahead_m']:.2f} m ahead. "
+        f"Label: traversable iff advancement over {g['window_s']} s > {g['threshold_m']:.3f} m.",
+        f"Validation: {val}. Each test map is its own test set.", "",
+        "## Splits", "",
+        "| split | samples | traversable | not traversable | traversable share | runs | maps |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, s in card["splits"].items():
+        lines.append(f"| {name} | {s['samples']} | {s['traversable']} | {s['not_traversable']} "
+                     f"| {s['traversable_fraction']:.3f} | {s['runs']} | {', '.join(s['maps'])} |")
+    lines += ["", "## Maps", "",
+              "| map | role | samples | traversable | not traversable | traversable share "
+              "| advancement p5 / p50 / p95 (m) | with off-map pixels | skipped |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for m, s in card["maps"].items():
+        a = s["advancement_m"]
+        skipped = ", ".join(f"{k} {v}" for k, v in s["skipped"].items() if v) or "none"
+        lines.append(f"| {m} | {s['role']} | {s['samples']} | {s['traversable']} "
+                     f"| {s['not_traversable']} | {s['traversable_fraction']:.3f} "
+                     f"| {a['p5']:.3f} / {a['p50']:.3f} / {a['p95']:.3f} "
+                     f"| {s['with_outside_pixels']} | {skipped} |")
+    if card["unused_maps"]:
+        lines += ["", f"Maps given but matching no role (not used): {card['unused_maps']}."]
+    lines += ["", "## Advancement", "", "![advancement histograms](advancement.png)", "",
+              "## Example patches (training split)", "",
+              "![gallery](gallery.png)", ""]
+    return "\n".join(lines)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _histograms(splits: dict[str, pd.DataFrame], threshold: float, path: Path) -> None:
+    plt = _plt()
+    n = len(splits)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.0), squeeze=False, sharex=True)
+    allv = np.concatenate([s["advancement"].to_numpy() for s in splits.values()])
+    bins = np.linspace(min(allv.min(), -0.1), allv.max() + 1e-6, 41)
+    for ax, (name, s) in zip(axes[0], splits.items(), strict=True):
+        for m, g in s.groupby(s["map"].astype(str)):
+            ax.hist(g["advancement"], bins=bins, histtype="step", label=f"{m} ({len(g)})")
+        ax.axvline(threshold, color="k", ls="--", lw=1)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("advancement (m)")
+        ax.legend(fontsize=6)
+    axes[0, 0].set_ylabel("samples")
+    fig.suptitle(f"advancement per split and map; dashed: threshold {threshold:.3f} m",
+                 fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
+    """GALLERY_PER_CLASS random examples of each class (rows), pose marked, robot moving right."""
+    plt = _plt()
+    rng = np.random.default_rng(seed)
+    fig, axes = plt.subplots(2, GALLERY_PER_CLASS, figsize=(1.6 * GALLERY_PER_CLASS, 4.0),
+                             squeeze=False)
+    res, pc = geo["resolution_m"], geo["behind_m"] / geo["resolution_m"]
+    pr = (geo["pixels"] - 1) / 2
+    picks = {}
+    for label in (1, 0):
+        rows = np.flatnonzero(s["label"].to_numpy() == label)
+        picks[label] = np.sort(rng.choice(rows, min(len(rows), GALLERY_PER_CLASS), replace=False))
+    patch_list = [PatchSet.from_frame(s).patches(picks[k]) for k in (1, 0)]
+    lim = max([float(np.abs(p).max()) for p in patch_list if len(p)] + [0.05])
+    for ax_row, label, patches in zip(axes, (1, 0), patch_list, strict=True):
+        for j, ax in enumerate(ax_row):
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if j >= len(patches):
+                ax.axis("off")
+                continue
+            row = s.iloc[picks[label][j]]
+            im = ax.imshow(patches[j], cmap="terrain", vmin=-lim, vmax=lim,
+                           extent=(-pc * res, (geo["pixels"] - 1 - pc) * res, -pr * res, pr * res))
+            ax.plot(0, 0, "r+", ms=8)
+            ax.set_title(f"{row['map']}\nadv {row['advancement']:.2f} m", fontsize=7)
+        ax_row[0].set_ylabel("traversable" if label else "not traversable", fontsize=8)
+    fig.colorbar(im, ax=axes, shrink=0.8, label="height rel. to pose (m)")
+    fig.suptitle("training patches: robot at + moving left to right (x: m ahead, y: m left)",
+                 fontsize=9)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
 
 
 class PatchSet:
     """Patches and labels of one split, gathered from the maps' memory-mapped arrays."""
 
-    def __init__(self, split_parquet: str | Path):
-        self.samples = pd.read_parquet(split_parquet)
+    def __init__(self, split_parquet: str | Path | None = None, *,
+                 samples: pd.DataFrame | None = None):
+        self.samples = pd.read_parquet(split_parquet) if samples is None else samples
         self._arrays = {d: np.load(Path(d) / "patches.npy", mmap_mode="r")
                         for d in self.samples["patch_dir"].unique()}
+        shapes = {a.shape[1:] for a in self._arrays.values()}
+        if len(shapes) > 1:
+            raise ValueError(f"patch arrays of {list(self._arrays)} differ in shape: {shapes}")
+        self.shape = shapes.pop() if shapes else (0, 0)
         self.labels = self.samples["label"].to_numpy().astype(np.float32)
+
+    @classmethod
+    def from_frame(cls, samples: pd.DataFrame) -> PatchSet:
+        return cls(samples=samples.reset_index(drop=True))
 
     def __len__(self) -> int:
         return len(self.samples)
 
     def patches(self, rows: np.ndarray | None = None) -> np.ndarray:
         s = self.samples if rows is None else self.samples.iloc[rows]
-        out = np.empty((len(s), *next(iter(self._arrays.values())).shape[1:]), np.float32)
+        out = np.empty((len(s), *self.shape), np.float32)
         index = s["index"].to_numpy()
         for d, g in s.groupby("patch_dir", sort=False).indices.items():
-            out[g] = self._arrays[d][index[g]]
+            # Sorted reads from the memory map; g keeps the caller's order.
+            order = np.argsort(index[g], kind="stable")
+            out[g[order]] = self._arrays[d][index[g][order]]
         return out

@@ -33,12 +33,16 @@ rule patches:
 rule dataset:
     input:
         samples=expand(f"{R}/patches/{{map}}/samples.parquet", map=STUDY_MAPS),
+        geometry=expand(f"{R}/patches/{{map}}/geometry.json", map=STUDY_MAPS),
         code=code("dataset"),
     output:
         train=f"{R}/dataset/train.parquet",
         validation=f"{R}/dataset/validation.parquet",
         tests=expand(f"{R}/dataset/test_{{map}}.parquet", map=ROLES["test"]),
         card=f"{R}/dataset/card.json",
+        card_md=f"{R}/dataset/card.md",
+        histogram=f"{R}/dataset/advancement.png",
+        gallery=f"{R}/dataset/gallery.png",
     log:
         f"{R}/logs/dataset.log",
     group:

@@ -103,9 +103,13 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      validation_by: {type: string, enum: [maps, runs], default: runs}
-      validation_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.1}
-      seed: {type: integer, minimum: 0, default: 0}
+      validation_by:
+        type: string
+        enum: [maps, runs]
+        default: runs
+        description: "runs: hold out whole runs (map, seed, episode) of the training maps; maps: hold out the maps matching maps.validation (docs/patches.md)"
+      validation_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.1, description: "share of training runs held out when validation_by is runs (rounded, at least one run)"}
+      seed: {type: integer, minimum: 0, default: 0, description: seeds which runs are held out and the card's gallery picks}
   train:
     type: object
     additionalProperties: false
