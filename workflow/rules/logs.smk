@@ -69,6 +69,8 @@ rule drops_summary:
         f"{R}/advancement/drops_summary.csv",
     log:
         f"{R}/logs/drops_summary.log",
+    group:
+        "post"
     conda:
         "../../envs/simulation.yaml"
     shell:
@@ -86,6 +88,8 @@ rule trajectories:
         f"{R}/figures/trajectories/{{map}}.png",
     log:
         f"{R}/logs/trajectories/{{map}}.log",
+    group:
+        "sim"
     conda:
         "../../envs/terrain.yaml"
     params:
