@@ -1,0 +1,131 @@
+"""Dataset assembly from real patch folders: roles, splits by run or map, the card."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+from krocktrav.dataset import PatchSet, build, roles
+from krocktrav.heightmap import Heightmap
+from krocktrav.io import write_json, write_parquet
+from krocktrav.patches import run
+
+ROBOT = {"length_m": 0.5, "head_offset_m": 0.14}
+CAL = {"window_s": 2.0, "mean_advancement_m": 0.66, "max_advancement_m": 0.75}
+PATCHES = {"rate_hz": 5, "threshold_m": None, "threshold_fraction": 0.28, "fill_m": 0.0,
+           "resolution_m": 0.04, "max_outside_fraction": 1.0}
+MAPS = ["bumps_a", "bumps_b", "bumps_c", "quarry"]
+
+
+def _episode(name: str, seed: int, episode: int, rng) -> pd.DataFrame:
+    t = np.arange(1.0, 4.0, 0.02)
+    yaw = rng.uniform(-np.pi, np.pi)
+    x0, y0 = rng.uniform(1.5, 2.5, 2)
+    return pd.DataFrame({"map": name, "seed": np.int32(seed), "episode": np.int32(episode),
+                         "t": t, "x": x0 + 0.2 * (t - 1) * np.cos(yaw),
+                         "y": y0 + 0.2 * (t - 1) * np.sin(yaw), "z": 0.1, "roll": 0.0,
+                         "pitch": 0.0, "yaw": yaw,
+                         "advancement": rng.uniform(-0.2, 0.7, len(t))})
+
+
+@pytest.fixture(scope="module")
+def patch_dirs(tmp_path_factory) -> list[str]:
+    """Four maps cut by the real patches.run: 2 seeds x 3 episodes each."""
+    root = tmp_path_factory.mktemp("study")
+    write_json(root / "calibration.json", CAL)
+    cfg = {"patches": PATCHES, "robot": {}}
+    dirs = []
+    for k, name in enumerate(MAPS):
+        rng = np.random.default_rng(k)
+        Heightmap(rng.normal(0, 0.05, (101, 101)), 0.04).save(root / f"{name}.npy")
+        runs = []
+        for seed in (0, 1):
+            p = root / f"{name}_seed{seed}.parquet"
+            write_parquet(p, pd.concat([_episode(name, seed, e, rng) for e in range(3)]))
+            runs.append(str(p))
+        run(cfg, str(root / f"{name}.npy"), runs, str(root / "calibration.json"),
+            str(root / "patches" / name), robot_geometry=ROBOT)
+        dirs.append(str(root / "patches" / name))
+    return dirs
+
+
+def _cfg(validation_by="runs", **maps):
+    return {"maps": {"train": ["bumps_*"], "validation": [], "test": ["quarry"], **maps},
+            "dataset": {"validation_by": validation_by, "validation_fraction": 0.25, "seed": 0}}
+
+
+def test_split_by_runs_holds_out_whole_runs_and_tests_each_map_alone(patch_dirs, tmp_path):
+    card = build(_cfg(), patch_dirs, str(tmp_path))
+    train = pd.read_parquet(tmp_path / "train.parquet")
+    val = pd.read_parquet(tmp_path / "validation.parquet")
+    test = pd.read_parquet(tmp_path / "test_quarry.parquet")
+    key = ["map", "seed", "episode"]
+    train_runs = set(map(tuple, train[key].drop_duplicates().to_numpy()))
+    val_runs = set(map(tuple, val[key].drop_duplicates().to_numpy()))
+    assert not train_runs & val_runs and len(train_runs | val_runs) == 18
+    assert len(val_runs) == round(0.25 * 18)  # an exact share of the runs
+    assert set(test["map"]) == {"quarry"} and "quarry" not in set(train["map"]) | set(val["map"])
+    assert card["splits"]["validation"]["runs"] == len(val_runs)
+    assert card["maps"]["quarry"]["role"] == "test"
+    n = sum(len(pd.read_parquet(f"{d}/samples.parquet")) for d in patch_dirs)
+    assert len(train) + len(val) + len(test) == n
+
+
+def test_patchset_gathers_the_indexed_patches_by_memory_map(patch_dirs, tmp_path):
+    build(_cfg(), patch_dirs, str(tmp_path))
+    ps = PatchSet(tmp_path / "validation.parquet")
+    rows = np.array([len(ps) - 1, 0, 3])
+    got = ps.patches(rows)
+    for j, r in enumerate(rows):
+        s = ps.samples.iloc[r]
+        ref = np.load(f"{s['patch_dir']}/patches.npy")[s["index"]]
+        assert np.array_equal(got[j], ref)
+    assert isinstance(next(iter(ps._arrays.values())), np.memmap)
+    assert ps.labels.tolist() == ps.samples["label"].tolist()
+
+
+def test_split_by_maps(patch_dirs, tmp_path):
+    card = build(_cfg("maps", validation=["bumps_c"]), patch_dirs, str(tmp_path))
+    assert card["roles"] == {"train": ["bumps_a", "bumps_b"], "validation": ["bumps_c"],
+                             "test": ["quarry"]}
+    assert set(pd.read_parquet(tmp_path / "validation.parquet")["map"]) == {"bumps_c"}
+    assert set(pd.read_parquet(tmp_path / "train.parquet")["map"]) == {"bumps_a", "bumps_b"}
+
+
+def test_card_reports_counts_balance_histograms_and_gallery(patch_dirs, tmp_path):
+    card = build(_cfg(), patch_dirs, str(tmp_path))
+    assert json.loads((tmp_path / "card.json").read_text()) == json.loads(json.dumps(card))
+    for name, s in card["splits"].items():
+        df = pd.read_parquet(tmp_path / f"{name}.parquet")
+        assert s["samples"] == len(df) and s["traversable"] == int(df["label"].sum())
+        assert s["traversable"] + s["not_traversable"] == s["samples"]
+    bumps = pd.read_parquet(f"{patch_dirs[0]}/samples.parquet")
+    assert card["maps"]["bumps_a"]["traversable"] == int(bumps["label"].sum())
+    md = (tmp_path / "card.md").read_text()
+    assert "| test_quarry |" in md and "| bumps_a | train |" in md and "gallery.png" in md
+    for png in ("gallery.png", "advancement.png"):
+        with Image.open(tmp_path / png) as im:
+            assert im.format == "PNG" and im.size[0] > 300
+
+
+def test_bad_inputs_fail_clearly(patch_dirs, tmp_path):
+    with pytest.raises(FileNotFoundError, match="has no samples.parquet"):
+        build(_cfg(), [*patch_dirs, str(tmp_path / "missing")], str(tmp_path / "a"))
+    with pytest.raises(ValueError, match="match both"):
+        build(_cfg(test=["quarry", "bumps_a"]), patch_dirs, str(tmp_path / "b"))
+    # A map cut with another geometry cannot join the others.
+    odd = tmp_path / "patches" / "bumps_z"
+    odd.mkdir(parents=True)
+    for f in ("samples.parquet", "patches.npy"):
+        shutil.copy(f"{patch_dirs[0]}/{f}", odd / f)
+    geo = json.loads(open(f"{patch_dirs[0]}/geometry.json").read())
+    write_json(odd / "geometry.json", {**geo, "pixels": geo["pixels"] + 2})
+    with pytest.raises(ValueError, match="geometry of map bumps_z differs"):
+        build(_cfg(), [*patch_dirs, str(odd)], str(tmp_path / "c"))
+    with pytest.raises(ValueError, match="maps.validation matches no map"):
+        roles(MAPS, _cfg("maps")["maps"], "maps")
