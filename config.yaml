@@ -11,9 +11,9 @@ robot:
   urdf: robots/krock/krock.urdf
   gait: normal
 simulation:
-  seeds: [0, 1, 2, 3, 4]
+  seeds: [0, 1]
   calibration_seeds: [0, 1]
-  episodes_per_job: 10
+  episodes_per_job: 25
   episode_s: 10.0
   pose_rate_hz: 50
   spawn: random
