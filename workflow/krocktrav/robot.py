@@ -141,9 +141,12 @@ def leg_ik(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 def _rotate(q, v: np.ndarray) -> np.ndarray:
     """Rotate vector v by the unit quaternion q = (x, y, z, w)."""
-    u = np.array(q[:3])
-    w = q[3]
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+    # v' = v + w t + u x t with t = 2 u x v, in plain floats: called at every logged pose.
+    x, y, z, w = q
+    vx, vy, vz = v
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return np.array([vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
+                     vz + w * tz + x * ty - y * tx])
 
 
 def _smooth(u: np.ndarray) -> np.ndarray:
