@@ -242,8 +242,8 @@ def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
     """GALLERY_PER_CLASS random examples of each class (rows), pose marked, robot moving right."""
     plt = _plt()
     rng = np.random.default_rng(seed)
-    fig, axes = plt.subplots(2, GALLERY_PER_CLASS, figsize=(1.6 * GALLERY_PER_CLASS, 4.0),
-                             squeeze=False)
+    fig, axes = plt.subplots(2, GALLERY_PER_CLASS, figsize=(1.5 * GALLERY_PER_CLASS + 1, 4.0),
+                             squeeze=False, layout="constrained")
     res, pc = geo["resolution_m"], geo["behind_m"] / geo["resolution_m"]
     pr = (geo["pixels"] - 1) / 2
     picks = {}
@@ -265,7 +265,7 @@ def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
             ax.plot(0, 0, "r+", ms=8)
             ax.set_title(f"{row['map']}\nadv {row['advancement']:.2f} m", fontsize=7)
         ax_row[0].set_ylabel("traversable" if label else "not traversable", fontsize=8)
-    fig.colorbar(im, ax=axes, shrink=0.8, label="height rel. to pose (m)")
+    fig.colorbar(im, ax=axes, shrink=0.8, label="height rel. pose (m)")
     fig.suptitle("training patches: robot at + moving left to right (x: m ahead, y: m left)",
                  fontsize=9)
     with atomic_path(path) as tmp:
