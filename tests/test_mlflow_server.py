@@ -1,0 +1,125 @@
+"""Many writers, one MLflow tracking server: two training jobs at once, both runs found.
+
+The same commands the workflow's rules run (`krocktrav mlflow-init`, `krocktrav train`),
+against scripts/mlflow_server.sh on a free local port, with artifacts served by it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import ROOT
+
+SERVER = ROOT / "scripts/mlflow_server.sh"
+KROCKTRAV = str(Path(sys.executable).parent / "krocktrav")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _tiny_dataset(root: Path) -> Path:
+    """dataset/{train,validation}.parquet indexing patches/toy/patches.npy (docs/formats.md):
+    patches with a wall ahead are not traversable, flat ones are."""
+    rng = np.random.default_rng(0)
+    n = 384
+    x = rng.normal(0, 0.01, (n, 33, 33)).astype(np.float32)
+    label = (rng.random(n) < 0.5).astype(np.int8)
+    x[label == 0, :, 24:27] += 0.3
+    patch_dir = root / "patches/toy"
+    patch_dir.mkdir(parents=True)
+    np.save(patch_dir / "patches.npy", x)
+    rows = pd.DataFrame({"map": "toy", "seed": 0, "episode": np.arange(n) // 32,
+                         "patch_dir": str(patch_dir), "index": np.arange(n), "label": label})
+    out = root / "dataset"
+    out.mkdir()
+    rows.iloc[:256].to_parquet(out / "train.parquet")
+    rows.iloc[256:].reset_index(drop=True).to_parquet(out / "validation.parquet")
+    return out
+
+
+@pytest.fixture
+def server(tmp_path):
+    """A tracking server in tmp_path; stopped (by PID) after the test."""
+    env = {**os.environ, "KROCK_MLFLOW_DIR": str(tmp_path / "server"),
+           "KROCK_MLFLOW_PORT": str(_free_port()),
+           "KROCK_MLFLOW_BIN": str(Path(sys.executable).parent / "mlflow")}
+    start = subprocess.run([str(SERVER), "start"], env=env, capture_output=True, text=True,
+                           timeout=150)
+    assert start.returncode == 0, start.stderr
+    uri = subprocess.run([str(SERVER), "uri"], env=env, capture_output=True, text=True,
+                         check=True).stdout.strip()
+    yield uri, tmp_path / "server"
+    stop = subprocess.run([str(SERVER), "stop"], env=env, capture_output=True, text=True,
+                          timeout=60)
+    assert stop.returncode == 0, stop.stderr
+
+
+def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
+    uri, server_dir = server
+    assert uri.startswith("http://127.0.0.1:")
+    dataset = _tiny_dataset(tmp_path / "results")
+    work = tmp_path / "job_cwd"  # where a job runs: no local store may appear there
+    work.mkdir()
+    env = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
+    env.pop("MLFLOW_TRACKING_URI", None)
+
+    # The study, once upstream (rule mlflow_init), with the server as the one tracking URI.
+    cfg = {"mlflow": {"tracking_uri": uri, "experiment": "server-test"},
+           "maps": {"train": ["toy"], "test": ["toy_test"]}, "results": str(tmp_path / "results")}
+    study = tmp_path / "results/mlflow/study.json"
+    subprocess.run([KROCKTRAV, "mlflow-init", "--config", json.dumps(cfg), "--out", str(study)],
+                   cwd=work, env=env, check=True, capture_output=True, timeout=120)
+    assert json.loads(study.read_text())["tracking_uri"] == uri
+
+    # Two sweep points at the same time, as two SLURM jobs would (rule train's command).
+    t0 = time.monotonic()
+    jobs = []
+    for point, lr in enumerate((1e-3, 3e-3)):
+        hp = {"model": "cnn", "epochs": 2, "batch_size": 32, "lr": lr, "weight_decay": 0.0,
+              "seed": point}
+        out_dir = tmp_path / f"results/models/p{point}"
+        jobs.append(subprocess.Popen(
+            [KROCKTRAV, "train", "--hp", json.dumps(hp), "--point", str(point), "--threads", "1",
+             "--dataset", str(dataset), "--study", str(study), "--out-dir", str(out_dir)],
+            cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+    outs = [j.communicate(timeout=180)[0] for j in jobs]
+    assert [j.returncode for j in jobs] == [0, 0], "\n".join(o[-3000:] for o in outs)
+    both_s = time.monotonic() - t0
+
+    import mlflow
+    from mlflow.tracking import MlflowClient
+
+    mlflow.set_tracking_uri(uri)
+    info = json.loads(study.read_text())
+    runs = mlflow.search_runs([info["experiment_id"]], output_format="list")
+    points = {r.data.params["point"]: r for r in runs
+              if r.data.tags.get("krocktrav.role") == "sweep-point"}
+    assert set(points) == {"0", "1"}
+    client = MlflowClient(uri)
+    for point, run in points.items():
+        metrics = json.loads((tmp_path / f"results/models/p{point}/metrics.json").read_text())
+        assert run.info.run_id == metrics["run_id"] and run.info.status == "FINISHED"
+        assert run.data.tags["mlflow.parentRunId"] == info["study_run_id"]
+        assert run.data.metrics["best_val_auc"] == pytest.approx(metrics["val_auc"])
+        assert len(client.get_metric_history(run.info.run_id, "val_auc")) == 2  # per epoch
+        # The model went through the server into its artifact folder.
+        assert run.info.artifact_uri.startswith("mlflow-artifacts:")
+        assert [a.path for a in client.list_artifacts(run.info.run_id)] == ["model.pt"]
+        stored = list((server_dir / "artifacts").rglob(f"{run.info.run_id}/**/model.pt"))
+        assert len(stored) == 1 and stored[0].stat().st_size > 0
+    # Nothing fell back to a local store in the jobs' folder.
+    assert not (work / "mlflow.db").exists() and not (work / "mlruns").exists()
+    print(f"two concurrent training jobs against the server: {both_s:.1f} s")
