@@ -71,6 +71,8 @@ rule evaluate:
         f"{R}/evaluation/{{map}}.json",
     log:
         f"{R}/logs/evaluate/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/evaluate/{{map}}.tsv"
     group:
         "post"
     conda:
