@@ -28,8 +28,9 @@ from .io import write_json, write_npy, write_parquet
 # A patch pixel is inside the map when its map coordinate lies in [0, n - 1] up to this
 # many pixels: points on the last sample must not flip to "outside" through rounding.
 _EDGE_EPS_PX = 1e-6
-# Patches post-processed together: small enough to stay in cache after warping.
-_BLOCK = 128
+# Patches post-processed together: about this many bytes, so they are still in the
+# core's cache (L2) when their pose height is subtracted.
+_BLOCK_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -127,6 +128,29 @@ def _edge_patches(m: np.ndarray, p: int, shape: tuple[int, int]) -> np.ndarray:
     return ((cc < -_EDGE_EPS_PX) | (cc > hi)).any(axis=(1, 2))
 
 
+def _inside_columns(m: np.ndarray, grid: np.ndarray,
+                    shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """For each patch (m: (k, 2, 3)) and patch row, the column range [lo, hi] on the map.
+
+    Along a patch row the map coordinate is linear in the column, u = a c + b, so the
+    columns with -eps <= u <= n - 1 + eps form one interval; intersecting the col and row
+    intervals costs (k, p) work instead of (k, p, p).
+    """
+    ny, nx = shape
+    lo = np.full((len(m), len(grid)), -np.inf)
+    hi = np.full((len(m), len(grid)), np.inf)
+    for axis, n in ((0, nx), (1, ny)):
+        a = m[:, axis, 0, None]  # (k, 1): change per column
+        b = m[:, axis, 1, None] * grid + m[:, axis, 2, None]  # (k, p): value at column 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t0, t1 = (-_EDGE_EPS_PX - b) / a, (n - 1 + _EDGE_EPS_PX - b) / a
+        flat_in = (b >= -_EDGE_EPS_PX) & (b <= n - 1 + _EDGE_EPS_PX)  # for a == 0
+        c_lo = np.where(a > 0, t0, np.where(a < 0, t1, np.where(flat_in, -np.inf, np.inf)))
+        c_hi = np.where(a > 0, t1, np.where(a < 0, t0, np.where(flat_in, np.inf, -np.inf)))
+        lo, hi = np.maximum(lo, c_lo), np.minimum(hi, c_hi)
+    return lo, hi
+
+
 def cut(hm: Heightmap, x, y, yaw, geo: PatchGeometry,
         fill_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Patches (n, pixels, pixels) float32 relative to the height at each pose, and the
@@ -149,34 +173,26 @@ def cut(hm: Heightmap, x, y, yaw, geo: PatchGeometry,
     h0 = hm.height_at(x, y).astype(np.float32)
     edge = _edge_patches(m, p, hm.shape)
     grid = np.arange(p, dtype=np.float64)
-    ny, nx = hm.shape
-    centre = np.array([(nx - 1) / 2, (ny - 1) / 2])  # the map's middle, in pixels
-    half = centre + _EDGE_EPS_PX
     # BORDER_REPLICATE = the clamped bilinear of Heightmap.height_at; pixels beyond the
     # edge are overwritten with the fill below, so the border choice only matters on it.
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
     size, border, warp = (p, p), cv2.BORDER_REPLICATE, cv2.warpAffine
-    for b in range(0, n, _BLOCK):
-        e = min(n, b + _BLOCK)
+    block = max(1, _BLOCK_BYTES // (4 * p * p))
+    for b in range(0, n, block):
+        e = min(n, b + block)
         for i in range(b, e):
             warp(heights, m[i], size, dst=out[i], flags=flags, borderMode=border)
         blk = out[b:e]
         np.subtract(blk, h0[b:e, None, None], out=blk)  # while the block is in cache
         ei = np.flatnonzero(edge[b:e]) + b
         if len(ei):
-            # col[r, c] = m00 c + m01 r + m02 (row likewise), centred on the map's middle:
-            # outside iff |col - mid| > half; outer sums of two vectors, no (p, p) products.
-            me = m[ei]
-            mid = me[:, :, 2] - centre  # (k, 2)
-            off = None
-            for a in (0, 1):
-                along = me[:, a, 0, None] * grid  # varies with the column
-                across = me[:, a, 1, None] * grid + mid[:, a, None]  # varies with the row
-                v = np.abs(across[:, :, None] + along[:, None, :]) > half[a]
-                off = v if off is None else off | v
+            lo, hi = _inside_columns(m[ei], grid, hm.shape)  # (k, p): per patch row
+            off = (grid < lo[:, :, None]) | (grid > hi[:, :, None])
             for j, i in enumerate(ei):
                 np.copyto(out[i], fill_m, where=off[j])
-            outside[ei] = np.count_nonzero(off, axis=(1, 2)) / (p * p)
+            first, last = np.ceil(np.maximum(lo, 0)), np.floor(np.minimum(hi, p - 1))
+            inside = np.maximum(last - first + 1, 0).sum(axis=1)
+            outside[ei] = 1 - inside / (p * p)
     return out, outside
 
 
