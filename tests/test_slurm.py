@@ -1,4 +1,5 @@
-"""The small study through a real SLURM cluster: `--executor slurm`, sbatch, sacct.
+"""The small study through a real SLURM cluster: `--executor slurm`, sbatch, sacct, and
+its training jobs logging to an MLflow tracking server (the cluster set-up of docs/cluster.md).
 
 Needs a running cluster (scripts/slurm/cluster.sh start; .ci/run starts one) and the
 executor plugin; skips with the reason otherwise.
@@ -6,18 +7,21 @@ executor plugin; skips with the reason otherwise.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
+import os
 import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
 
 import pytest
 
-from conftest import copy_project
+from conftest import ROOT, copy_project
 
 SMALL = "tests/configs/small.yaml"
 # The whole run, bounded: a hang must not eat the suite's budget (the small DAG takes ~2.5
@@ -84,15 +88,42 @@ def _sacct(job_ids: list[str]) -> dict[str, dict]:
     return rows
 
 
+@contextlib.contextmanager
+def _tracking_server(tmp_path):
+    """scripts/mlflow_server.sh on a free port; its URI. Stopped (by PID) afterwards."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {**os.environ, "KROCK_MLFLOW_DIR": str(tmp_path / "mlflow-server"),
+           "KROCK_MLFLOW_PORT": str(port),
+           "KROCK_MLFLOW_BIN": os.path.join(os.path.dirname(sys.executable), "mlflow")}
+    script = str(ROOT / "scripts/mlflow_server.sh")
+    res = subprocess.run([script, "start"], env=env, capture_output=True, text=True, timeout=150)
+    assert res.returncode == 0, res.stderr
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        subprocess.run([script, "stop"], env=env, capture_output=True, timeout=60, check=True)
+
+
 @pytest.mark.slow
 def test_small_study_through_slurm(tmp_path):
     problem = _cluster_problem()
     if problem:
         pytest.skip(problem)
-    work = copy_project(tmp_path)
+    # Only now: a skipped test starts no server.
+    with _tracking_server(tmp_path) as uri:
+        _study_through_slurm(tmp_path, uri)
+
+
+def _study_through_slurm(tmp_path, uri):
+    work = copy_project(tmp_path / "project")
+    # The one place the tracking URI is set: the config (here an overlay on the small one).
+    (work / "tracking.yaml").write_text(f"mlflow:\n  tracking_uri: {uri}\n")
     t0 = time.monotonic()
     rc, out = _run(work, "--workflow-profile", "profiles/slurm", "--executor", "slurm",
-                   "--configfile", SMALL, "--slurm-init-seconds-before-status-checks", "1")
+                   "--configfile", SMALL, "tracking.yaml",
+                   "--slurm-init-seconds-before-status-checks", "1")
     wall = time.monotonic() - t0
     assert rc == 0, out[-6000:]
 
@@ -103,11 +134,17 @@ def test_small_study_through_slurm(tmp_path):
     selected = json.loads((results / "models/selected.json").read_text())
     for point in (0, 1):
         assert (results / f"models/p{point}/model.pt").stat().st_size > 0
+    # The jobs logged to the server, not to a SQLite file of their own.
+    assert json.loads((results / "mlflow/study.json").read_text())["tracking_uri"] == uri
+    assert not (results / "mlflow.db").exists()
     import mlflow
 
-    mlflow.set_tracking_uri(f"sqlite:///{results / 'mlflow.db'}")
+    mlflow.set_tracking_uri(uri)
     run = mlflow.get_run(selected["run_id"])
     assert run.data.metrics["test_auc_small_test"] == pytest.approx(evaluation["auc"])
+    points = mlflow.search_runs([run.info.experiment_id], output_format="list",
+                                filter_string="tags.`krocktrav.role` = 'sweep-point'")
+    assert len(points) == 2
 
     # Every job but the `all` target ran in a SLURM job: Snakemake prints `localrule` for
     # what it runs itself, and the executor logs each sbatch submission.
