@@ -1,6 +1,6 @@
 rule patches:
     input:
-        code=code("patches"),
+        code=code("patches", "heightmap", "robot", "advancement"),
         heights=f"{R}/terrain/{{map}}.npy",
         advancement=lambda w: expand(
             f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)

@@ -26,7 +26,7 @@ properties:
         type: array
         items: {type: string}
         default: []
-        description: training-family maps held out for validation (dataset.validation.by = maps)
+        description: training-family maps held out for validation (dataset.validation_by = maps)
       test: {type: array, items: {type: string}, minItems: 1}
       calibration: {type: string, default: flat, description: the flat calibration map}
   robot:
