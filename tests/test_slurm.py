@@ -24,6 +24,7 @@ import pytest
 from conftest import ROOT, copy_project
 
 SMALL = "tests/configs/small.yaml"
+CLUSTER = "localcluster"  # scripts/slurm/cluster.sh's
 # The whole run, bounded: a hang must not eat the suite's budget (the small DAG takes ~2.5
 # minutes through SLURM on 2 cores).
 RUN_TIMEOUT_S = 480
@@ -33,7 +34,7 @@ def _cluster_problem() -> str | None:
     """Why the SLURM test cannot run here, or None."""
     if importlib.util.find_spec("snakemake_executor_plugin_slurm") is None:
         return "snakemake-executor-plugin-slurm is not installed (pip install -e '.[slurm]')"
-    for tool in ("sbatch", "sacct", "sinfo", "scontrol"):
+    for tool in ("sbatch", "sacct", "sacctmgr", "sinfo", "scontrol"):
         if shutil.which(tool) is None:
             return f"SLURM is not installed ({tool} not found): scripts/slurm/cluster.sh install"
     try:
@@ -46,6 +47,11 @@ def _cluster_problem() -> str | None:
         return "SLURM does not answer: start it with scripts/slurm/cluster.sh start"
     if ping.returncode or "UP" not in ping.stdout:
         return "no SLURM cluster running: start one with scripts/slurm/cluster.sh start"
+    # Never submit the test study to a real cluster (a login node running the tests).
+    name = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True,
+                          timeout=20).stdout
+    if not re.search(rf"^ClusterName\s*=\s*{CLUSTER}$", name, re.M):
+        return f"the running SLURM cluster is not the local test cluster '{CLUSTER}'"
     if not re.search(r"^(idle|mixed|allocated)", nodes.stdout, re.M):
         return f"no usable SLURM node: {nodes.stdout.strip() or nodes.stderr.strip()}"
     if acct.returncode:
