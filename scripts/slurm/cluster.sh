@@ -114,6 +114,12 @@ cmd_start() {
     render "$HERE/slurm.conf.in" "$DIR/etc/slurm.conf"
     render "$HERE/slurmdbd.conf.in" "$DIR/etc/slurmdbd.conf"
     chmod 600 "$DIR/etc/slurmdbd.conf"  # slurmdbd refuses a config others can read
+    # Slurm 23.11 renamed CryptoType to CredType (not tested here: Debian 12 ships 22.05).
+    local major
+    major="$(slurmctld -V | sed -n 's/^slurm[^0-9]*\([0-9]*\)\.\([0-9]*\).*/\1\2/p')"
+    if [[ -n $major && $major -ge 2311 ]]; then
+        sed -i 's|^CryptoType=crypto/munge|CredType=cred/munge|' "$DIR/etc/slurm.conf"
+    fi
     mkdir -p "$ETC"
     link_etc slurm.conf
     link_etc slurmdbd.conf
