@@ -16,7 +16,7 @@ rule simulate:
     threads: 1
     resources:
         mem_mb=1500,
-        runtime=60,
+        runtime=20,
     params:
         cfg=cfg("simulation", "robot"),
     shell:
