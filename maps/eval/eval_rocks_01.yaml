@@ -5,5 +5,5 @@ seed: 981
 size_m: [10, 10]
 resolution_m: 0.02
 params:
-  height_m: [0.01, 0.08]
+  height_m: [0.02, 0.22]
   feature_m: [0.1, 0.3]
