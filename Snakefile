@@ -17,7 +17,7 @@ include: "workflow/rules/learn.smk"
 rule all:
     default_target: True
     input:
-        evaluations=expand(f"{R}/evaluation/{{map}}.json", map=ROLES["test"]),
+        evaluation=f"{R}/evaluation/summary.csv",
         contact_sheet=f"{R}/terrain/contact_sheet.png",
         trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
         drops=f"{R}/advancement/drops_summary.csv",

@@ -29,9 +29,27 @@ from krocktrav.logs import read_mcap  # noqa: E402
 def simulate(cfg: dict, name: str, seed: int, heights: Path, out: Path) -> tuple[float, float]:
     """Wall seconds of one job and the simulated seconds it ran."""
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "krocktrav", "simulate", "--config", json.dumps(cfg),
-                    "--map", name, "--heightmap", str(heights), "--seed", str(seed),
-                    "--out", str(out)], check=True, cwd=ROOT, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "krocktrav",
+            "simulate",
+            "--config",
+            json.dumps(cfg),
+            "--map",
+            name,
+            "--heightmap",
+            str(heights),
+            "--seed",
+            str(seed),
+            "--out",
+            str(out),
+        ],
+        check=True,
+        cwd=ROOT,
+        capture_output=True,
+    )
     wall = time.perf_counter() - t0
     _, meta = read_mcap(out)
     return wall, sum(e["end_s"] for e in meta["episodes"])
@@ -54,27 +72,32 @@ def main() -> None:
     # A spread sample: every k-th job, so all families are represented.
     sample = jobs if a.all else jobs[:: max(1, len(jobs) // a.jobs_sample)][: a.jobs_sample]
     sim = cfg["simulation"]
-    print(f"campaign: {len(jobs)} jobs x {sim['episodes_per_job']} episodes x "
-          f"{sim['episode_s']} s = {len(jobs) * sim['episodes_per_job'] * sim['episode_s']:.0f}"
-          f" simulated s (at most); timing {len(sample)} jobs, {a.processes} at a time")
+    print(
+        f"campaign: {len(jobs)} jobs x {sim['episodes_per_job']} episodes x "
+        f"{sim['episode_s']} s = {len(jobs) * sim['episodes_per_job'] * sim['episode_s']:.0f}"
+        f" simulated s (at most); timing {len(sample)} jobs, {a.processes} at a time"
+    )
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         heights = {}
         for m in {m for m, _ in sample}:
             heights[m] = tmp / f"{m}.npy"
-            terrain.build(str(maps[m].spec_path), maps[m].height_scale, str(heights[m]),
-                          str(tmp / f"{m}.png"))
+            terrain.build(
+                str(maps[m].spec_path), maps[m].height_scale, str(heights[m]), str(tmp / f"{m}.png")
+            )
         # Overhead alone: a job of one 1-step episode (process start, imports, terrain).
         tiny = {**cfg, "simulation": {**sim, "episodes_per_job": 1, "episode_s": 0.02}}
         m0 = sample[0][0]
-        overhead = min(simulate(tiny, m0, 0, heights[m0], tmp / f"o{i}.mcap")[0]
-                       for i in range(2))
+        overhead = min(simulate(tiny, m0, 0, heights[m0], tmp / f"o{i}.mcap")[0] for i in range(2))
         t0 = time.perf_counter()
         with ThreadPoolExecutor(a.processes) as pool:
-            results = list(pool.map(
-                lambda j: simulate(cfg, j[0], j[1], heights[j[0]], tmp / f"{j[0]}_{j[1]}.mcap"),
-                sample))
+            results = list(
+                pool.map(
+                    lambda j: simulate(cfg, j[0], j[1], heights[j[0]], tmp / f"{j[0]}_{j[1]}.mcap"),
+                    sample,
+                )
+            )
         wall = time.perf_counter() - t0
     job_wall = sum(w for w, _ in results)
     sim_s = sum(s for _, s in results)
@@ -82,12 +105,16 @@ def main() -> None:
     per_job = job_wall / len(results)
     print(f"sample wall {wall:.1f} s on {a.processes} processes; {sim_s:.0f} simulated s")
     print(f"per-core real-time factor (incl. overhead): {rtf:.1f}x")
-    print(f"per-job overhead (start + imports + terrain): {overhead:.2f} s = "
-          f"{100 * overhead / per_job:.1f}% of a job's wall, "
-          f"{100 * overhead / (sim_s / len(results)):.1f}% of its simulated time")
+    print(
+        f"per-job overhead (start + imports + terrain): {overhead:.2f} s = "
+        f"{100 * overhead / per_job:.1f}% of a job's wall, "
+        f"{100 * overhead / (sim_s / len(results)):.1f}% of its simulated time"
+    )
     est = per_job * len(jobs) / a.processes
-    print(f"campaign estimate on {a.processes} cores: {est / 60:.1f} min "
-          f"({len(jobs)} jobs x {per_job:.1f} s / {a.processes})")
+    print(
+        f"campaign estimate on {a.processes} cores: {est / 60:.1f} min "
+        f"({len(jobs)} jobs x {per_job:.1f} s / {a.processes})"
+    )
 
 
 if __name__ == "__main__":

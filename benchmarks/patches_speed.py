@@ -43,8 +43,11 @@ def poses(hm: Heightmap, n: int, seed: int = 1) -> tuple[np.ndarray, ...]:
     rng = np.random.default_rng(seed)
     xmin, xmax, ymin, ymax = hm.bounds
     m = 0.44
-    return (rng.uniform(xmin + m, xmax - m, n), rng.uniform(ymin + m, ymax - m, n),
-            rng.uniform(-np.pi, np.pi, n))
+    return (
+        rng.uniform(xmin + m, xmax - m, n),
+        rng.uniform(ymin + m, ymax - m, n),
+        rng.uniform(-np.pi, np.pi, n),
+    )
 
 
 def best_rate(f, n: int, repeats: int) -> float:
@@ -76,29 +79,39 @@ def main() -> None:
     cases = {
         f"Krock URDF + {source}": geometry(robot, cal, 0.02),
         "prior thesis (0.72 m behind, 0.84 m ahead)": geometry(
-            {"length_m": 0.86, "head_offset_m": 0.14}, {"max_advancement_m": 0.70}, 0.02),
+            {"length_m": 0.86, "head_offset_m": 0.14}, {"max_advancement_m": 0.70}, 0.02
+        ),
     }
     hm = terrain()
     x, y, yaw = poses(hm, a.n)
-    print(f"one core (cv2 threads {cv2.getNumThreads()}), map {hm.shape[1]}x{hm.shape[0]} px "
-          f"at {hm.resolution} m, {a.n} poses (loop: first {a.loop_n}), best of {a.repeats}")
+    print(
+        f"one core (cv2 threads {cv2.getNumThreads()}), map {hm.shape[1]}x{hm.shape[0]} px "
+        f"at {hm.resolution} m, {a.n} poses (loop: first {a.loop_n}), best of {a.repeats}"
+    )
     ok, k = True, a.loop_n
     for name, geo in cases.items():
         fast, outside = cut(hm, x, y, yaw, geo)
         slow = cut_loop(hm, x[:k], y[:k], yaw[:k], geo)
         err = float(np.abs(fast[:k] - slow).max())
         vec = best_rate(lambda g=geo: cut(hm, x, y, yaw, g), a.n, a.repeats)
-        loop = best_rate(lambda g=geo: cut_loop(hm, x[:k], y[:k], yaw[:k], g), k,
-                         max(1, a.repeats // 2))
+        loop = best_rate(
+            lambda g=geo: cut_loop(hm, x[:k], y[:k], yaw[:k], g), k, max(1, a.repeats // 2)
+        )
         met = vec >= TARGET and err < 1e-4
         ok &= met or geo is not cases[next(iter(cases))]  # the target is on our geometry
-        print(f"{name}: {geo.pixels}x{geo.pixels} px, "
-              f"{(outside > 0).mean():.1%} of patches reach off the map")
-        print(f"  vectorised {vec:,.0f} patches/s | loop {loop:,.0f} patches/s | "
-              f"ratio {vec / loop:.1f}x | max |cut - cut_loop| {err:.2e} m | "
-              f"{'>=' if met else 'BELOW'} {TARGET:,}/s")
-    print(f"target {TARGET:,} patches/s and < 1e-4 m on the project geometry: "
-          f"{'met' if ok else 'NOT met'} (timings vary with other load on the machine)")
+        print(
+            f"{name}: {geo.pixels}x{geo.pixels} px, "
+            f"{(outside > 0).mean():.1%} of patches reach off the map"
+        )
+        print(
+            f"  vectorised {vec:,.0f} patches/s | loop {loop:,.0f} patches/s | "
+            f"ratio {vec / loop:.1f}x | max |cut - cut_loop| {err:.2e} m | "
+            f"{'>=' if met else 'BELOW'} {TARGET:,}/s"
+        )
+    print(
+        f"target {TARGET:,} patches/s and < 1e-4 m on the project geometry: "
+        f"{'met' if ok else 'NOT met'} (timings vary with other load on the machine)"
+    )
 
 
 if __name__ == "__main__":

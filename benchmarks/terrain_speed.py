@@ -42,8 +42,10 @@ def main() -> None:
         samples = sum(s[0] * s[1] for _, _, s in results)
         slow = sorted(results, key=lambda r: -r[1])[:3]
         print(f"catalog: {len(cat)} maps in {t_cat * 1000:.0f} ms")
-        print(f"generated {len(results)} maps ({samples / 1e6:.1f} M samples) with "
-              f"{a.jobs} processes in {total:.2f} s")
+        print(
+            f"generated {len(results)} maps ({samples / 1e6:.1f} M samples) with "
+            f"{a.jobs} processes in {total:.2f} s"
+        )
         print("slowest: " + ", ".join(f"{n} {dt:.2f} s" for n, dt, _ in slow))
         if a.sheet:
             t = time.perf_counter()

@@ -59,27 +59,61 @@ def layout(robot: dict, reach: float, window_s: float, source: str) -> None:
     ax.add_patch(mpatches.Rectangle((x0, -hw), x1 - x0, 2 * hw, fill=False, lw=1.5))
     head, tail = robot["head_offset_m"], robot["length_m"] - robot["head_offset_m"]
     bw = robot.get("body_width_m", 0.13)
-    ax.add_patch(mpatches.Rectangle((-tail, -bw / 2), tail + head, bw, color="tab:green",
-                                    alpha=0.5, label="body (URDF footprint)"))
-    ax.add_patch(mpatches.Rectangle((head, -bw / 2), reach, bw, color="tab:orange", alpha=0.35,
-                                    label=f"calibrated max advancement {reach:.2f} m"))
+    ax.add_patch(
+        mpatches.Rectangle(
+            (-tail, -bw / 2),
+            tail + head,
+            bw,
+            color="tab:green",
+            alpha=0.5,
+            label="body (URDF footprint)",
+        )
+    )
+    ax.add_patch(
+        mpatches.Rectangle(
+            (head, -bw / 2),
+            reach,
+            bw,
+            color="tab:orange",
+            alpha=0.35,
+            label=f"calibrated max advancement {reach:.2f} m",
+        )
+    )
     ax.plot(0, 0, "r+", ms=14, mew=2, label="pose (front girdle): height reference")
-    ax.annotate("", xy=(x1 - 0.05, hw * 0.75), xytext=(x1 - 0.35, hw * 0.75),
-                arrowprops={"arrowstyle": "->", "lw": 2})
+    ax.annotate(
+        "",
+        xy=(x1 - 0.05, hw * 0.75),
+        xytext=(x1 - 0.35, hw * 0.75),
+        arrowprops={"arrowstyle": "->", "lw": 2},
+    )
     ax.text(x1 - 0.2, hw * 0.8, "heading", ha="center", va="bottom")
     y = -hw - 0.08
-    for a, b, txt, above in ((x0, 0, f"behind {geo.behind_m:.2f} m\n= length - head\n"
-                              f"({robot['length_m']:.3f} - {head:.3f})", False),
-                             (0, head, f"head {head:.3f} m", True),
-                             (head, x1, f"max advancement {reach:.2f} m\n(p99 flat ground, "
-                              f"{window_s:g} s)", False)):
+    for a, b, txt, above in (
+        (
+            x0,
+            0,
+            f"behind {geo.behind_m:.2f} m\n= length - head\n({robot['length_m']:.3f} - {head:.3f})",
+            False,
+        ),
+        (0, head, f"head {head:.3f} m", True),
+        (head, x1, f"max advancement {reach:.2f} m\n(p99 flat ground, {window_s:g} s)", False),
+    ):
         ax.annotate("", xy=(a, y), xytext=(b, y), arrowprops={"arrowstyle": "<->"})
-        ax.text((a + b) / 2, y + (0.02 if above else -0.04), txt, ha="center",
-                va="bottom" if above else "top", fontsize=8)
+        ax.text(
+            (a + b) / 2,
+            y + (0.02 if above else -0.04),
+            txt,
+            ha="center",
+            va="bottom" if above else "top",
+            fontsize=8,
+        )
     ax.text(x0 + 0.02, hw - 0.03, "row 0 = robot's left", va="top", fontsize=8)
     ax.text(x0 + 0.02, -hw + 0.03, f"col 0 = {geo.behind_m:.2f} m behind", fontsize=8)
-    ax.set_title(f"patch {geo.pixels} x {geo.pixels} px at {RES} m/px "
-                 f"(pose at row {geo.pose_row}, col {geo.pose_col}); {source}", fontsize=9)
+    ax.set_title(
+        f"patch {geo.pixels} x {geo.pixels} px at {RES} m/px "
+        f"(pose at row {geo.pose_row}, col {geo.pose_col}); {source}",
+        fontsize=9,
+    )
     ax.set_xlim(x0 - 0.1, x1 + 0.1)
     ax.set_ylim(-hw - 0.4, hw + 0.12)
     ax.set_aspect("equal")
@@ -105,15 +139,21 @@ def wall_check(robot: dict, reach: dict[int, float], source: str) -> None:
             raise AssertionError(f"wall check failed for {w} s: near {near_in}, far {far_in}")
         ax = axes[0, j]
         hw = geo.half_width_m
-        ax.imshow(p[0], cmap="viridis", vmin=0, vmax=FAR_H,
-                  extent=(-geo.behind_m - RES / 2, geo.ahead_m + RES / 2, -hw - RES / 2,
-                          hw + RES / 2))
+        ax.imshow(
+            p[0],
+            cmap="viridis",
+            vmin=0,
+            vmax=FAR_H,
+            extent=(-geo.behind_m - RES / 2, geo.ahead_m + RES / 2, -hw - RES / 2, hw + RES / 2),
+        )
         ax.plot(0, 0, "r+", ms=10, mew=2)
         ax.set_xlim(-0.45, 1.35)
         ax.set_ylim(-0.85, 0.85)
-        ax.set_title(f"window {w} s: reach {r:.2f} m, {geo.pixels} px\n"
-                     f"far wall {'inside' if far_in else 'outside'}, near wall inside",
-                     fontsize=9)
+        ax.set_title(
+            f"window {w} s: reach {r:.2f} m, {geo.pixels} px\n"
+            f"far wall {'inside' if far_in else 'outside'}, near wall inside",
+            fontsize=9,
+        )
         ax.set_xlabel("m ahead")
         axes[1, j].plot(s, mid, "k-")
         axes[1, j].axvline(FAR_M, color="tab:red", ls=":", lw=1)
@@ -123,9 +163,11 @@ def wall_check(robot: dict, reach: dict[int, float], source: str) -> None:
         axes[1, j].set_xlabel("m ahead (centre row)")
     axes[0, 0].set_ylabel("m left")
     axes[1, 0].set_ylabel("height rel. pose (m)")
-    fig.suptitle(f"wall check: {FAR_H * 100:.0f} cm wall {FAR_M} m ahead, {NEAR_H * 100:.0f} cm "
-                 f"wall {-NEAR_M} m behind the pose (under the legs); reach from {source}",
-                 fontsize=10)
+    fig.suptitle(
+        f"wall check: {FAR_H * 100:.0f} cm wall {FAR_M} m ahead, {NEAR_H * 100:.0f} cm "
+        f"wall {-NEAR_M} m behind the pose (under the legs); reach from {source}",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(IMG / "patch_wall_check.png", dpi=110)
     plt.close(fig)

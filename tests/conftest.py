@@ -10,8 +10,17 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PROJECT_FILES = ["Snakefile", "config.yaml", "workflow", "robots", "maps", "profiles", "envs",
-                 "tests/maps", "tests/configs"]
+PROJECT_FILES = [
+    "Snakefile",
+    "config.yaml",
+    "workflow",
+    "robots",
+    "maps",
+    "profiles",
+    "envs",
+    "tests/maps",
+    "tests/configs",
+]
 
 
 def copy_project(dest: Path) -> Path:
@@ -31,8 +40,13 @@ def copy_project(dest: Path) -> Path:
 
 def snakemake(workdir: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess:
     """The real Snakemake CLI of this environment, run in `workdir`."""
-    return subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=workdir,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "snakemake", *args],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="session")

@@ -13,11 +13,20 @@ CLEANING = {"drop_first_s": 1.0, "max_tilt_rad": 2.0, "edge_margin_m": 0.44}
 
 def straight(speed=0.3, yaw=0.4, seconds=6.0, rate=50.0, episode=0, x0=2.0, y0=2.0):
     t = np.arange(int(seconds * rate) + 1) / rate
-    return pd.DataFrame({
-        "map": "m", "seed": 0, "episode": episode, "t": t,
-        "x": x0 + speed * t * np.cos(yaw), "y": y0 + speed * t * np.sin(yaw),
-        "z": 0.2, "roll": 0.0, "pitch": 0.0, "yaw": yaw,
-    })
+    return pd.DataFrame(
+        {
+            "map": "m",
+            "seed": 0,
+            "episode": episode,
+            "t": t,
+            "x": x0 + speed * t * np.cos(yaw),
+            "y": y0 + speed * t * np.sin(yaw),
+            "z": 0.2,
+            "roll": 0.0,
+            "pitch": 0.0,
+            "yaw": yaw,
+        }
+    )
 
 
 def test_forward_and_backward_advancement_is_signed():
@@ -77,8 +86,10 @@ def test_clean_counts_every_drop_by_reason():
     assert drops["flipped"] == 24
     # From the first pose within 0.44 m of x = 6 (x >= 5.56 at t >= 9.12 s) to the end.
     assert drops["edge"] == int((df["x"] > 6.0 - 0.44).sum())
-    assert sum(drops[k] for k in ("settle", "flipped", "edge", "window_past_end")) + \
-        drops["rows_out"] == drops["rows_in"]
+    assert (
+        sum(drops[k] for k in ("settle", "flipped", "edge", "window_past_end")) + drops["rows_out"]
+        == drops["rows_in"]
+    )
     out = out[out["episode"] == 0]
     assert (out["t"] >= 1.0).all() and (out["x"] < 5.56).all()
     assert np.isfinite(out["advancement"]).all()
@@ -96,13 +107,20 @@ def test_drops_table_per_run(tmp_path):
     df = pd.concat(runs, ignore_index=True)
     df.to_parquet(tmp_path / "log.parquet")
     cfg = {"cleaning": CLEANING, "advancement": {"window_s": 2.0}}
-    run(cfg, str(tmp_path / "log.parquet"), str(hm), str(tmp_path / "a.parquet"),
-        str(tmp_path / "a.drops.json"))
+    run(
+        cfg,
+        str(tmp_path / "log.parquet"),
+        str(hm),
+        str(tmp_path / "a.parquet"),
+        str(tmp_path / "a.drops.json"),
+    )
     drops = json.loads((tmp_path / "a.drops.json").read_text())
     assert drops["rows_in"] == len(df) and len(drops["episodes"]) == 2
     table = summarise_drops([str(tmp_path / "a.drops.json")], str(tmp_path / "drops.csv"))
     back = pd.read_csv(tmp_path / "drops.csv")
     assert len(back) == 2 and back["rows_in"].sum() == len(df)
-    assert (back["rows_in"] == back[["settle", "flipped", "edge", "window_past_end",
-                                     "rows_out"]].sum(axis=1)).all()
+    assert (
+        back["rows_in"]
+        == back[["settle", "flipped", "edge", "window_past_end", "rows_out"]].sum(axis=1)
+    ).all()
     assert table["edge"].iloc[1] > 0  # yaw -1 walks towards y = 0 and reaches the margin

@@ -23,19 +23,26 @@ def broken(path: str, value):
     return cfg
 
 
-@pytest.mark.parametrize("path, value, expected", [
-    ("simulation.episodez_s", 10, "unknown key 'simulation.episodez_s'"),
-    ("colour", "red", "unknown key 'colour'"),
-    ("simulation.episode_s", "ten", "key 'simulation.episode_s': 'ten' is not of type 'number'"),
-    ("simulation.episode_s", -1.0, "key 'simulation.episode_s'"),
-    ("simulation.seeds", [], "key 'simulation.seeds'"),
-    ("advancement.window_s", 0, "key 'advancement.window_s'"),
-    ("robot.gait", "sprint", "key 'robot.gait'"),
-    ("train.sweep", [{"lr": -0.1}], "key 'train.sweep.0.lr'"),
-    ("train.sweep", [{"learning_rate": 0.1}], "unknown key 'train.sweep.0.learning_rate'"),
-    ("patches.threshold_fraction", 1.5, "key 'patches.threshold_fraction'"),
-    ("dataset.validation_by", "luck", "key 'dataset.validation_by'"),
-])
+@pytest.mark.parametrize(
+    "path, value, expected",
+    [
+        ("simulation.episodez_s", 10, "unknown key 'simulation.episodez_s'"),
+        ("colour", "red", "unknown key 'colour'"),
+        (
+            "simulation.episode_s",
+            "ten",
+            "key 'simulation.episode_s': 'ten' is not of type 'number'",
+        ),
+        ("simulation.episode_s", -1.0, "key 'simulation.episode_s'"),
+        ("simulation.seeds", [], "key 'simulation.seeds'"),
+        ("advancement.window_s", 0, "key 'advancement.window_s'"),
+        ("robot.gait", "sprint", "key 'robot.gait'"),
+        ("train.sweep", [{"lr": -0.1}], "key 'train.sweep.0.lr'"),
+        ("train.sweep", [{"learning_rate": 0.1}], "unknown key 'train.sweep.0.learning_rate'"),
+        ("patches.threshold_fraction", 1.5, "key 'patches.threshold_fraction'"),
+        ("dataset.validation_by", "luck", "key 'dataset.validation_by'"),
+    ],
+)
 def test_broken_config_names_the_key(path, value, expected):
     with pytest.raises(ConfigError) as e:
         validate(broken(path, value))

@@ -17,8 +17,14 @@ from krocktrav.patches import run
 
 ROBOT = {"length_m": 0.5, "head_offset_m": 0.14}
 CAL = {"window_s": 2.0, "mean_advancement_m": 0.66, "max_advancement_m": 0.75}
-PATCHES = {"rate_hz": 5, "threshold_m": None, "threshold_fraction": 0.28, "fill_m": 0.0,
-           "resolution_m": 0.04, "max_outside_fraction": 1.0}
+PATCHES = {
+    "rate_hz": 5,
+    "threshold_m": None,
+    "threshold_fraction": 0.28,
+    "fill_m": 0.0,
+    "resolution_m": 0.04,
+    "max_outside_fraction": 1.0,
+}
 MAPS = ["bumps_a", "bumps_b", "bumps_c", "quarry"]
 
 
@@ -26,11 +32,21 @@ def _episode(name: str, seed: int, episode: int, rng) -> pd.DataFrame:
     t = np.arange(1.0, 4.0, 0.02)
     yaw = rng.uniform(-np.pi, np.pi)
     x0, y0 = rng.uniform(1.5, 2.5, 2)
-    return pd.DataFrame({"map": name, "seed": np.int32(seed), "episode": np.int32(episode),
-                         "t": t, "x": x0 + 0.2 * (t - 1) * np.cos(yaw),
-                         "y": y0 + 0.2 * (t - 1) * np.sin(yaw), "z": 0.1, "roll": 0.0,
-                         "pitch": 0.0, "yaw": yaw,
-                         "advancement": rng.uniform(-0.2, 0.7, len(t))})
+    return pd.DataFrame(
+        {
+            "map": name,
+            "seed": np.int32(seed),
+            "episode": np.int32(episode),
+            "t": t,
+            "x": x0 + 0.2 * (t - 1) * np.cos(yaw),
+            "y": y0 + 0.2 * (t - 1) * np.sin(yaw),
+            "z": 0.1,
+            "roll": 0.0,
+            "pitch": 0.0,
+            "yaw": yaw,
+            "advancement": rng.uniform(-0.2, 0.7, len(t)),
+        }
+    )
 
 
 @pytest.fixture(scope="module")
@@ -48,15 +64,23 @@ def patch_dirs(tmp_path_factory) -> list[str]:
             p = root / f"{name}_seed{seed}.parquet"
             write_parquet(p, pd.concat([_episode(name, seed, e, rng) for e in range(3)]))
             runs.append(str(p))
-        run(cfg, str(root / f"{name}.npy"), runs, str(root / "calibration.json"),
-            str(root / "patches" / name), robot_geometry=ROBOT)
+        run(
+            cfg,
+            str(root / f"{name}.npy"),
+            runs,
+            str(root / "calibration.json"),
+            str(root / "patches" / name),
+            robot_geometry=ROBOT,
+        )
         dirs.append(str(root / "patches" / name))
     return dirs
 
 
 def _cfg(validation_by="runs", **maps):
-    return {"maps": {"train": ["bumps_*"], "validation": [], "test": ["quarry"], **maps},
-            "dataset": {"validation_by": validation_by, "validation_fraction": 0.25, "seed": 0}}
+    return {
+        "maps": {"train": ["bumps_*"], "validation": [], "test": ["quarry"], **maps},
+        "dataset": {"validation_by": validation_by, "validation_fraction": 0.25, "seed": 0},
+    }
 
 
 def test_split_by_runs_holds_out_whole_runs_and_tests_each_map_alone(patch_dirs, tmp_path):
@@ -91,8 +115,11 @@ def test_patchset_gathers_the_indexed_patches_by_memory_map(patch_dirs, tmp_path
 
 def test_split_by_maps(patch_dirs, tmp_path):
     card = build(_cfg("maps", validation=["bumps_c"]), patch_dirs, str(tmp_path))
-    assert card["roles"] == {"train": ["bumps_a", "bumps_b"], "validation": ["bumps_c"],
-                             "test": ["quarry"]}
+    assert card["roles"] == {
+        "train": ["bumps_a", "bumps_b"],
+        "validation": ["bumps_c"],
+        "test": ["quarry"],
+    }
     assert set(pd.read_parquet(tmp_path / "validation.parquet")["map"]) == {"bumps_c"}
     assert set(pd.read_parquet(tmp_path / "train.parquet")["map"]) == {"bumps_a", "bumps_b"}
 

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pybullet
 import pytest
+from pybullet_utils.bullet_client import BulletClient
+
 from krocktrav import heightfield as hf
 from krocktrav import terrain
 from krocktrav.heightmap import Heightmap
-from pybullet_utils.bullet_client import BulletClient
 
 TOL_M = 1e-3  # the agreement the library promises
 
@@ -30,8 +31,9 @@ def ray_errors(client, hm: Heightmap, n: int = 3000, seed: int = 0) -> tuple[flo
     h = hm.heights
     top, bottom = float(h.max()) + 1, float(h.min()) - 1
     i, j = rng.integers(1, nx - 1, n), rng.integers(1, ny - 1, n)
-    z = hf.ray_heights(client, hm.origin[0] + i * hm.resolution,
-                       hm.origin[1] + j * hm.resolution, top, bottom)
+    z = hf.ray_heights(
+        client, hm.origin[0] + i * hm.resolution, hm.origin[1] + j * hm.resolution, top, bottom
+    )
     assert not np.isnan(z).any(), f"{np.isnan(z).sum()} rays at nodes missed"
     node_err = float(np.abs(z - h[j, i]).max())
     c, r = rng.uniform(0.01, nx - 1.01, n), rng.uniform(0.01, ny - 1.01, n)

@@ -30,8 +30,7 @@ def test_roles_keep_test_maps_out_of_training():
     names = ["train_a", "train_b", "eval_a", "real_q", "flat"]
     r = roles(names, {"train": ["train_*"], "test": ["eval_*", "real_*"], "validation": []})
     assert r == {"train": ["train_a", "train_b"], "validation": [], "test": ["eval_a", "real_q"]}
-    r = roles(names, {"train": ["train_*"], "test": ["eval_*"], "validation": ["train_b"]},
-              "maps")
+    r = roles(names, {"train": ["train_*"], "test": ["eval_*"], "validation": ["train_b"]}, "maps")
     assert r["train"] == ["train_a"] and r["validation"] == ["train_b"]
     with pytest.raises(ValueError, match="train_a"):
         roles(names, {"train": ["train_*"], "test": ["train_a"]})
@@ -60,8 +59,7 @@ def test_training_learns_and_is_deterministic():
     rng = np.random.default_rng(0)
     xt, yt = _toy(256, rng)
     xv, yv = _toy(128, rng)
-    hp = {"model": "cnn", "epochs": 3, "batch_size": 32, "lr": 3e-3, "weight_decay": 0.0,
-          "seed": 0}
+    hp = {"model": "cnn", "epochs": 3, "batch_size": 32, "lr": 3e-3, "weight_decay": 0.0, "seed": 0}
     m1, best1 = fit(hp, xt, yt, xv, yv)
     m2, best2 = fit(hp, xt, yt, xv, yv)
     assert best1["val_auc"] > 0.95

@@ -41,8 +41,16 @@ def _tiny_dataset(root: Path) -> Path:
     patch_dir = root / "patches/toy"
     patch_dir.mkdir(parents=True)
     np.save(patch_dir / "patches.npy", x)
-    rows = pd.DataFrame({"map": "toy", "seed": 0, "episode": np.arange(n) // 32,
-                         "patch_dir": str(patch_dir), "index": np.arange(n), "label": label})
+    rows = pd.DataFrame(
+        {
+            "map": "toy",
+            "seed": 0,
+            "episode": np.arange(n) // 32,
+            "patch_dir": str(patch_dir),
+            "index": np.arange(n),
+            "label": label,
+        }
+    )
     out = root / "dataset"
     out.mkdir()
     rows.iloc[:256].to_parquet(out / "train.parquet")
@@ -53,17 +61,23 @@ def _tiny_dataset(root: Path) -> Path:
 @pytest.fixture
 def server(tmp_path):
     """A tracking server in tmp_path; stopped (by PID) after the test."""
-    env = {**os.environ, "KROCK_MLFLOW_DIR": str(tmp_path / "server"),
-           "KROCK_MLFLOW_PORT": str(_free_port()),
-           "KROCK_MLFLOW_BIN": str(Path(sys.executable).parent / "mlflow")}
-    start = subprocess.run([str(SERVER), "start"], env=env, capture_output=True, text=True,
-                           timeout=150)
+    env = {
+        **os.environ,
+        "KROCK_MLFLOW_DIR": str(tmp_path / "server"),
+        "KROCK_MLFLOW_PORT": str(_free_port()),
+        "KROCK_MLFLOW_BIN": str(Path(sys.executable).parent / "mlflow"),
+    }
+    start = subprocess.run(
+        [str(SERVER), "start"], env=env, capture_output=True, text=True, timeout=150
+    )
     assert start.returncode == 0, start.stderr
-    uri = subprocess.run([str(SERVER), "uri"], env=env, capture_output=True, text=True,
-                         check=True).stdout.strip()
+    uri = subprocess.run(
+        [str(SERVER), "uri"], env=env, capture_output=True, text=True, check=True
+    ).stdout.strip()
     yield uri, tmp_path / "server"
-    stop = subprocess.run([str(SERVER), "stop"], env=env, capture_output=True, text=True,
-                          timeout=60)
+    stop = subprocess.run(
+        [str(SERVER), "stop"], env=env, capture_output=True, text=True, timeout=60
+    )
     assert stop.returncode == 0, stop.stderr
 
 
@@ -77,24 +91,60 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
     env.pop("MLFLOW_TRACKING_URI", None)
 
     # The study, once upstream (rule mlflow_init), with the server as the one tracking URI.
-    cfg = {"mlflow": {"tracking_uri": uri, "experiment": "server-test"},
-           "maps": {"train": ["toy"], "test": ["toy_test"]}, "results": str(tmp_path / "results")}
+    cfg = {
+        "mlflow": {"tracking_uri": uri, "experiment": "server-test"},
+        "maps": {"train": ["toy"], "test": ["toy_test"]},
+        "results": str(tmp_path / "results"),
+    }
     study = tmp_path / "results/mlflow/study.json"
-    subprocess.run([KROCKTRAV, "mlflow-init", "--config", json.dumps(cfg), "--out", str(study)],
-                   cwd=work, env=env, check=True, capture_output=True, timeout=120)
+    subprocess.run(
+        [KROCKTRAV, "mlflow-init", "--config", json.dumps(cfg), "--out", str(study)],
+        cwd=work,
+        env=env,
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     assert json.loads(study.read_text())["tracking_uri"] == uri
 
     # Two sweep points at the same time, as two SLURM jobs would (rule train's command).
     t0 = time.monotonic()
     jobs = []
     for point, lr in enumerate((1e-3, 3e-3)):
-        hp = {"model": "cnn", "epochs": 2, "batch_size": 32, "lr": lr, "weight_decay": 0.0,
-              "seed": point}
+        hp = {
+            "model": "cnn",
+            "epochs": 2,
+            "batch_size": 32,
+            "lr": lr,
+            "weight_decay": 0.0,
+            "seed": point,
+        }
         out_dir = tmp_path / f"results/models/p{point}"
-        jobs.append(subprocess.Popen(
-            [KROCKTRAV, "train", "--hp", json.dumps(hp), "--point", str(point), "--threads", "1",
-             "--dataset", str(dataset), "--study", str(study), "--out-dir", str(out_dir)],
-            cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+        jobs.append(
+            subprocess.Popen(
+                [
+                    KROCKTRAV,
+                    "train",
+                    "--hp",
+                    json.dumps(hp),
+                    "--point",
+                    str(point),
+                    "--threads",
+                    "1",
+                    "--dataset",
+                    str(dataset),
+                    "--study",
+                    str(study),
+                    "--out-dir",
+                    str(out_dir),
+                ],
+                cwd=work,
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+        )
     outs = [j.communicate(timeout=180)[0] for j in jobs]
     assert [j.returncode for j in jobs] == [0, 0], "\n".join(o[-3000:] for o in outs)
     both_s = time.monotonic() - t0
@@ -105,8 +155,11 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
     mlflow.set_tracking_uri(uri)
     info = json.loads(study.read_text())
     runs = mlflow.search_runs([info["experiment_id"]], output_format="list")
-    points = {r.data.params["point"]: r for r in runs
-              if r.data.tags.get("krocktrav.role") == "sweep-point"}
+    points = {
+        r.data.params["point"]: r
+        for r in runs
+        if r.data.tags.get("krocktrav.role") == "sweep-point"
+    }
     assert set(points) == {"0", "1"}
     client = MlflowClient(uri)
     for point, run in points.items():

@@ -118,8 +118,9 @@ def test_outside_pixels_filled_and_flagged():
     # Columns 0..(99 - 77) are on the map: x = 1.9 - 0.36 + c * 0.02 <= 1.98.
     assert outside[0] == pytest.approx((61 - 23) / 61)
     assert (p[0][:, 23:] == -1.0).all() and (p[0][:, :23] == 0.0).all()
-    inner, inner_out = cut(hm, [1.0], [1.0], [0.3], geometry(ROBOT, {"max_advancement_m": 0.1},
-                                                               0.02))
+    inner, inner_out = cut(
+        hm, [1.0], [1.0], [0.3], geometry(ROBOT, {"max_advancement_m": 0.1}, 0.02)
+    )
     assert inner_out[0] == 0 and np.abs(inner[0]).max() < 1e-6
 
 
@@ -136,8 +137,9 @@ def test_bad_poses_raise_clearly():
 
 def test_subsample_keeps_one_pose_per_period_of_simulated_time():
     t = np.arange(0, 5.0, 0.02)
-    df = pd.DataFrame({"map": "m", "seed": 0, "episode": np.repeat([0, 1], len(t)),
-                       "t": np.tile(t, 2)})
+    df = pd.DataFrame(
+        {"map": "m", "seed": 0, "episode": np.repeat([0, 1], len(t)), "t": np.tile(t, 2)}
+    )
     out = subsample(df, 10.0)
     assert len(out) == 2 * 50
     assert np.allclose(np.diff(out["t"][:50]), 0.1)
@@ -155,18 +157,37 @@ def test_threshold_default_from_calibration_and_override():
 
 # --- run(): real files in, real files out -------------------------------------------------
 
-CFG = {"patches": {"rate_hz": 10, "threshold_m": None, "threshold_fraction": 0.28,
-                   "fill_m": 0.0, "resolution_m": 0.02, "max_outside_fraction": 1.0},
-       "robot": {"urdf": "unused: robot_geometry given"}}
+CFG = {
+    "patches": {
+        "rate_hz": 10,
+        "threshold_m": None,
+        "threshold_fraction": 0.28,
+        "fill_m": 0.0,
+        "resolution_m": 0.02,
+        "max_outside_fraction": 1.0,
+    },
+    "robot": {"urdf": "unused: robot_geometry given"},
+}
 CAL = {"window_s": 2.0, "mean_advancement_m": 0.66, "max_advancement_m": 0.75}
 
 
 def _run_table(name: str, seed: int, x0: float, y0: float, yaw: float, n: int = 150):
     t = np.arange(n) * 0.02 + 1.0
-    return pd.DataFrame({"map": name, "seed": np.int32(seed), "episode": np.int32(0), "t": t,
-                         "x": x0 + 0.3 * (t - 1) * np.cos(yaw),
-                         "y": y0 + 0.3 * (t - 1) * np.sin(yaw), "z": 0.1, "roll": 0.0,
-                         "pitch": 0.0, "yaw": yaw, "advancement": np.linspace(-0.1, 0.6, n)})
+    return pd.DataFrame(
+        {
+            "map": name,
+            "seed": np.int32(seed),
+            "episode": np.int32(0),
+            "t": t,
+            "x": x0 + 0.3 * (t - 1) * np.cos(yaw),
+            "y": y0 + 0.3 * (t - 1) * np.sin(yaw),
+            "z": 0.1,
+            "roll": 0.0,
+            "pitch": 0.0,
+            "yaw": yaw,
+            "advancement": np.linspace(-0.1, 0.6, n),
+        }
+    )
 
 
 def make_inputs(tmp_path, name="m"):
@@ -184,14 +205,20 @@ def make_inputs(tmp_path, name="m"):
 
 def test_run_writes_labelled_patches_and_counts_every_skip(tmp_path):
     hm, runs = make_inputs(tmp_path)
-    info = run(CFG, str(tmp_path / "m.npy"), [str(r) for r in runs],
-               str(tmp_path / "calibration.json"), str(tmp_path / "out"), robot_geometry=ROBOT)
+    info = run(
+        CFG,
+        str(tmp_path / "m.npy"),
+        [str(r) for r in runs],
+        str(tmp_path / "calibration.json"),
+        str(tmp_path / "out"),
+        robot_geometry=ROBOT,
+    )
     patches, samples = load(tmp_path / "out")
     geo = json.loads((tmp_path / "out/geometry.json").read_text())
     assert info == geo and geo["pixels"] == patches.shape[1] == patches.shape[2]
     assert isinstance(patches, np.memmap) and len(patches) == len(samples) == geo["samples"]
     off = _run_table("m", 1, 3.5, 1.0, 0.2)
-    n_off = int(((subsample(off, 10)["x"] > hm.bounds[1])).sum())
+    n_off = int((subsample(off, 10)["x"] > hm.bounds[1]).sum())
     assert geo["skipped"]["empty_runs"] == 1 and geo["skipped"]["pose_outside_map"] == n_off > 0
     assert len(samples) == 2 * 30 - n_off  # 3 s of each run at 10 Hz, minus the off-map poses
     assert geo["threshold_m"] == pytest.approx(0.28 * 0.66)
@@ -204,8 +231,14 @@ def test_run_writes_labelled_patches_and_counts_every_skip(tmp_path):
 def test_run_drops_patches_too_far_off_the_map(tmp_path):
     _, runs = make_inputs(tmp_path)
     cfg = {**CFG, "patches": {**CFG["patches"], "max_outside_fraction": 0.1}}
-    info = run(cfg, str(tmp_path / "m.npy"), [str(r) for r in runs[:2]],
-               str(tmp_path / "calibration.json"), str(tmp_path / "out"), robot_geometry=ROBOT)
+    info = run(
+        cfg,
+        str(tmp_path / "m.npy"),
+        [str(r) for r in runs[:2]],
+        str(tmp_path / "calibration.json"),
+        str(tmp_path / "out"),
+        robot_geometry=ROBOT,
+    )
     _, samples = load(tmp_path / "out")
     assert info["skipped"]["too_far_outside_map"] > 0
     assert (samples["outside_fraction"] <= 0.1).all()
@@ -219,6 +252,11 @@ def test_run_bad_inputs_fail_clearly(tmp_path):
     with pytest.raises(ValueError, match="no clean poses"):
         run(CFG, str(tmp_path / "m.npy"), [str(runs[2])], *args, robot_geometry=ROBOT)
     with pytest.raises(FileNotFoundError, match="advancement table"):
-        run(CFG, str(tmp_path / "m.npy"), [str(tmp_path / "nope.parquet")], *args,
-            robot_geometry=ROBOT)
+        run(
+            CFG,
+            str(tmp_path / "m.npy"),
+            [str(tmp_path / "nope.parquet")],
+            *args,
+            robot_geometry=ROBOT,
+        )
     assert not (tmp_path / "out").exists()

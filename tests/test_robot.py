@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pybullet
 import pytest
-from krocktrav.robot import GAITS, PHYSICS_DT, Krock, body_geometry, configure_physics
 from pybullet_utils.bullet_client import BulletClient
+
+from krocktrav.robot import GAITS, PHYSICS_DT, Krock, body_geometry, configure_physics
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "robots/krock/krock.urdf"

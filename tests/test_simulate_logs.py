@@ -23,8 +23,12 @@ def bumpy(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def cfg():
-    c = validate({"maps": {"train": ["x"], "test": ["y"]},
-                  "simulation": {"episodes_per_job": 2, "episode_s": 3.0}})
+    c = validate(
+        {
+            "maps": {"train": ["x"], "test": ["y"]},
+            "simulation": {"episodes_per_job": 2, "episode_s": 3.0},
+        }
+    )
     c["robot"]["urdf"] = str(ROOT / "robots/krock/krock.urdf")
     return c
 
@@ -68,8 +72,23 @@ def test_parquet_typed_columns(job, tmp_path):
     import pandas as pd
 
     back = pd.read_parquet(tmp_path / "a.parquet")
-    assert list(back.columns[:16]) == ["map", "seed", "episode", "t", "x", "y", "z", "qx", "qy",
-                                       "qz", "qw", "roll", "pitch", "yaw", *back.columns[14:16]]
+    assert list(back.columns[:16]) == [
+        "map",
+        "seed",
+        "episode",
+        "t",
+        "x",
+        "y",
+        "z",
+        "qx",
+        "qy",
+        "qz",
+        "qw",
+        "roll",
+        "pitch",
+        "yaw",
+        *back.columns[14:16],
+    ]
     assert back["episode"].dtype == np.int32 and back["x"].dtype == np.float64
     joint_cols = [c for c in back.columns if c.startswith("q_")]
     assert joint_cols and back[joint_cols[0]].dtype == np.float32

@@ -39,17 +39,20 @@ def _cluster_problem() -> str | None:
             return f"SLURM is not installed ({tool} not found): scripts/slurm/cluster.sh install"
     try:
         ping = subprocess.run(["scontrol", "ping"], capture_output=True, text=True, timeout=20)
-        nodes = subprocess.run(["sinfo", "-h", "-N", "-o", "%T"], capture_output=True,
-                               text=True, timeout=20)
-        acct = subprocess.run(["sacctmgr", "-n", "list", "cluster"], capture_output=True,
-                              text=True, timeout=20)
+        nodes = subprocess.run(
+            ["sinfo", "-h", "-N", "-o", "%T"], capture_output=True, text=True, timeout=20
+        )
+        acct = subprocess.run(
+            ["sacctmgr", "-n", "list", "cluster"], capture_output=True, text=True, timeout=20
+        )
     except subprocess.TimeoutExpired:
         return "SLURM does not answer: start it with scripts/slurm/cluster.sh start"
     if ping.returncode or "UP" not in ping.stdout:
         return "no SLURM cluster running: start one with scripts/slurm/cluster.sh start"
     # Never submit the test study to a real cluster (a login node running the tests).
-    name = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True,
-                          timeout=20).stdout
+    name = subprocess.run(
+        ["scontrol", "show", "config"], capture_output=True, text=True, timeout=20
+    ).stdout
     if not re.search(rf"^ClusterName\s*=\s*{CLUSTER}$", name, re.M):
         return f"the running SLURM cluster is not the local test cluster '{CLUSTER}'"
     if not re.search(r"^(idle|mixed|allocated)", nodes.stdout, re.M):
@@ -61,8 +64,13 @@ def _cluster_problem() -> str | None:
 
 def _run(work, *args: str) -> tuple[int, str]:
     """Snakemake in `work`; on timeout SIGINT first (the executor then scancels its jobs)."""
-    proc = subprocess.Popen([sys.executable, "-m", "snakemake", *args], cwd=work,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "snakemake", *args],
+        cwd=work,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         out, _ = proc.communicate(timeout=RUN_TIMEOUT_S)
     except subprocess.TimeoutExpired:
@@ -83,11 +91,21 @@ def _sacct(job_ids: list[str]) -> dict[str, dict]:
     fields = ["JobID", "JobName", "State", "Account", "Partition", "Comment"]
     rows: dict[str, dict] = {}
     for _ in range(20):
-        res = subprocess.run(["sacct", "-X", "-n", "-P", "-o", ",".join(fields),
-                              "-j", ",".join(job_ids)], capture_output=True, text=True,
-                             timeout=30, check=True)
-        rows = {r["JobID"]: r for r in (dict(zip(fields, line.split("|"), strict=True))
-                                        for line in res.stdout.splitlines() if line)}
+        res = subprocess.run(
+            ["sacct", "-X", "-n", "-P", "-o", ",".join(fields), "-j", ",".join(job_ids)],
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=True,
+        )
+        rows = {
+            r["JobID"]: r
+            for r in (
+                dict(zip(fields, line.split("|"), strict=True))
+                for line in res.stdout.splitlines()
+                if line
+            )
+        }
         if set(job_ids) <= set(rows) and all(rows[j]["State"] == "COMPLETED" for j in job_ids):
             break
         time.sleep(0.5)
@@ -100,9 +118,12 @@ def _tracking_server(tmp_path):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    env = {**os.environ, "KROCK_MLFLOW_DIR": str(tmp_path / "mlflow-server"),
-           "KROCK_MLFLOW_PORT": str(port),
-           "KROCK_MLFLOW_BIN": os.path.join(os.path.dirname(sys.executable), "mlflow")}
+    env = {
+        **os.environ,
+        "KROCK_MLFLOW_DIR": str(tmp_path / "mlflow-server"),
+        "KROCK_MLFLOW_PORT": str(port),
+        "KROCK_MLFLOW_BIN": os.path.join(os.path.dirname(sys.executable), "mlflow"),
+    }
     script = str(ROOT / "scripts/mlflow_server.sh")
     res = subprocess.run([script, "start"], env=env, capture_output=True, text=True, timeout=150)
     assert res.returncode == 0, res.stderr
@@ -127,9 +148,18 @@ def _study_through_slurm(tmp_path, uri):
     # The one place the tracking URI is set: the config (here an overlay on the small one).
     (work / "tracking.yaml").write_text(f"mlflow:\n  tracking_uri: {uri}\n")
     t0 = time.monotonic()
-    rc, out = _run(work, "--workflow-profile", "profiles/slurm", "--executor", "slurm",
-                   "--configfile", SMALL, "tracking.yaml",
-                   "--slurm-init-seconds-before-status-checks", "1")
+    rc, out = _run(
+        work,
+        "--workflow-profile",
+        "profiles/slurm",
+        "--executor",
+        "slurm",
+        "--configfile",
+        SMALL,
+        "tracking.yaml",
+        "--slurm-init-seconds-before-status-checks",
+        "1",
+    )
     wall = time.monotonic() - t0
     assert rc == 0, out[-6000:]
 
@@ -148,8 +178,11 @@ def _study_through_slurm(tmp_path, uri):
     mlflow.set_tracking_uri(uri)
     run = mlflow.get_run(selected["run_id"])
     assert run.data.metrics["test_auc_small_test"] == pytest.approx(evaluation["auc"])
-    points = mlflow.search_runs([run.info.experiment_id], output_format="list",
-                                filter_string="tags.`krocktrav.role` = 'sweep-point'")
+    points = mlflow.search_runs(
+        [run.info.experiment_id],
+        output_format="list",
+        filter_string="tags.`krocktrav.role` = 'sweep-point'",
+    )
     assert len(points) == 2
 
     # Every job but the `all` target ran in a SLURM job: Snakemake prints `localrule` for
@@ -173,5 +206,7 @@ def _study_through_slurm(tmp_path, uri):
     comments = " ".join(rows[j]["Comment"] for j in job_ids)
     for unit in ("sim", "prep", "post", "train"):
         assert unit in comments, comments
-    print(f"SLURM small study: {wall:.0f} s, {len(finished)} Snakemake jobs in "
-          f"{len(job_ids)} SLURM jobs")
+    print(
+        f"SLURM small study: {wall:.0f} s, {len(finished)} Snakemake jobs in "
+        f"{len(job_ids)} SLURM jobs"
+    )

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import tifffile
 import yaml
+
 from krocktrav import terrain
 from krocktrav.heightmap import Heightmap
 
@@ -26,8 +27,13 @@ def write_spec(path: Path, **spec) -> Path:
 
 
 def spec(tmp_path: Path, name: str = "m.yaml", family: str = "bumps", params=None, **kw) -> Path:
-    base = {"family": family, "seed": 3, "size_m": [4.0, 3.0], "resolution_m": 0.02,
-            "params": params or {}}
+    base = {
+        "family": family,
+        "seed": 3,
+        "size_m": [4.0, 3.0],
+        "resolution_m": 0.02,
+        "params": params or {},
+    }
     base.update(kw)
     return write_spec(tmp_path / name, **base)
 
@@ -44,13 +50,24 @@ def test_catalog_has_the_study_maps_and_is_fast():
     assert len(train) >= 30 and len(evals) >= 10
     assert "flat" in cat and "real_jacksboro" in cat
     for n, e in cat.items():  # the naming convention the study config relies on
-        folder = {"train_": "train", "eval_": "eval", "real_": "real"}.get(n[:n.find("_") + 1])
+        folder = {"train_": "train", "eval_": "eval", "real_": "real"}.get(n[: n.find("_") + 1])
         assert e.spec_path.parent.name == (folder or "maps"), n
     # The slope spec expands to one map per height factor, 1 to 7.
     assert {"train_slope_01_x1", "train_slope_01_x7"} <= set(cat)
     families = {terrain.load_spec(e.spec_path)["family"] for e in cat.values()}
-    assert {"bumps", "holes", "steps", "rails", "bars", "slope", "ramps", "rocks", "walls",
-            "flat", "import"} <= families
+    assert {
+        "bumps",
+        "holes",
+        "steps",
+        "rails",
+        "bars",
+        "slope",
+        "ramps",
+        "rocks",
+        "walls",
+        "flat",
+        "import",
+    } <= families
 
 
 def test_eval_maps_use_other_seeds_than_training():
@@ -102,8 +119,12 @@ def test_real_jacksboro_is_robot_scale():
 
 
 def test_bars_span_2_to_30_cm_wide_and_3_to_30_cm_high(tmp_path):
-    p = spec(tmp_path, family="bars", size_m=[10.0, 10.0],
-             params={"height_m": [0.03, 0.30], "width_m": [0.02, 0.30], "spacing_m": 1.0})
+    p = spec(
+        tmp_path,
+        family="bars",
+        size_m=[10.0, 10.0],
+        params={"height_m": [0.03, 0.30], "width_m": [0.02, 0.30], "spacing_m": 1.0},
+    )
     h = terrain.generate(p).heights
     # Height ramps along x: the bar tops at the low-x edge are 3 cm, at the high-x edge 30 cm.
     assert abs(h[:, :3].max() - 0.03) < 0.002 and abs(h[:, -3:].max() - 0.30) < 1e-6
@@ -121,8 +142,12 @@ def test_bars_span_2_to_30_cm_wide_and_3_to_30_cm_high(tmp_path):
 
 
 def test_parameters_ramp_along_x_and_y(tmp_path):
-    p = spec(tmp_path, family="holes", size_m=[10.0, 10.0],
-             params={"depth_m": [0.05, 0.4], "fill": [0.05, 0.4], "period_m": 0.5})
+    p = spec(
+        tmp_path,
+        family="holes",
+        size_m=[10.0, 10.0],
+        params={"depth_m": [0.05, 0.4], "fill": [0.05, 0.4], "period_m": 0.5},
+    )
     h = terrain.generate(p).heights
     assert abs(h[:, :5].min() + 0.05) < 0.01 and abs(h[:, -1].min() + 0.4) < 1e-6
     low_y, high_y = (h[:100] < 0).mean(), (h[-100:] < 0).mean()
@@ -137,8 +162,13 @@ def test_steps_are_flat_terraces_of_the_step_height(tmp_path):
 
 def test_rocks_over_a_base_map(tmp_path):
     base = spec(tmp_path, "base.yaml", family="steps", params={"step_m": 0.1})
-    over = spec(tmp_path, "over.yaml", family="rocks", seed=9,
-                params={"height_m": 0.05, "feature_m": 0.1, "base": "base.yaml"})
+    over = spec(
+        tmp_path,
+        "over.yaml",
+        family="rocks",
+        seed=9,
+        params={"height_m": 0.05, "feature_m": 0.1, "base": "base.yaml"},
+    )
     b, o = terrain.generate(base).heights, terrain.generate(over).heights
     d = o - b
     assert d.min() >= 0 and 0.045 < d.max() <= 0.0501
@@ -151,8 +181,11 @@ def test_spec_inputs_list_base_specs_and_data_files(tmp_path):
     assert terrain.spec_inputs(over) == [str(over), str(tmp_path / "base.yaml")]
     Heightmap(np.zeros((10, 10)), 0.05).save(tmp_path / "hm.npy")
     imp = import_spec(tmp_path, "hm.npy")
-    assert terrain.spec_inputs(imp) == [str(imp), str(tmp_path / "hm.npy"),
-                                        str(tmp_path / "hm.json")]
+    assert terrain.spec_inputs(imp) == [
+        str(imp),
+        str(tmp_path / "hm.npy"),
+        str(tmp_path / "hm.json"),
+    ]
     real = terrain.spec_inputs(MAPS / "real" / "real_jacksboro.yaml")
     assert real[1].endswith("jacksboro_fault_dem.npz") and Path(real[1]).is_file()
 
@@ -178,31 +211,37 @@ def test_32_m_map_at_2_cm_generates(tmp_path):
 
 
 def import_spec(tmp_path, file, **params):
-    return write_spec(tmp_path / "imp.yaml", family="import", seed=0, resolution_m=0.05,
-                      params={"file": file, **params})
+    return write_spec(
+        tmp_path / "imp.yaml",
+        family="import",
+        seed=0,
+        resolution_m=0.05,
+        params={"file": file, **params},
+    )
 
 
 def test_png_8_and_16_bit_with_a_height_scale(tmp_path):
     img8 = np.zeros((20, 30), np.uint8)
     img8[0, :] = 255  # top row of the image = the north (high y) edge
     cv2.imwrite(str(tmp_path / "a.png"), img8)
-    hm = terrain.generate(import_spec(tmp_path, "a.png", height_scale_m=0.5,
-                                      file_resolution_m=0.05))
+    hm = terrain.generate(
+        import_spec(tmp_path, "a.png", height_scale_m=0.5, file_resolution_m=0.05)
+    )
     assert hm.heights.shape == (20, 30)
     assert np.allclose(hm.heights[-1], 0.5) and np.allclose(hm.heights[:-1], 0.0)
 
-    img16 = (np.arange(600, dtype=np.uint16).reshape(20, 30) * 100)
+    img16 = np.arange(600, dtype=np.uint16).reshape(20, 30) * 100
     cv2.imwrite(str(tmp_path / "b.png"), img16)
-    hm = terrain.generate(import_spec(tmp_path, "b.png", height_scale_m=2.0,
-                                      file_resolution_m=0.05))
+    hm = terrain.generate(
+        import_spec(tmp_path, "b.png", height_scale_m=2.0, file_resolution_m=0.05)
+    )
     assert np.allclose(hm.heights, img16[::-1] / 65535 * 2.0, atol=1e-6)
 
 
 def test_npy_with_and_without_sidecar_and_resampling(tmp_path):
     h = np.random.default_rng(0).uniform(0, 0.2, (21, 41)).astype(np.float32)
     np.save(tmp_path / "raw.npy", h)
-    hm = terrain.generate(import_spec(tmp_path, "raw.npy", file_resolution_m=0.05,
-                                      offset_m=1.0))
+    hm = terrain.generate(import_spec(tmp_path, "raw.npy", file_resolution_m=0.05, offset_m=1.0))
     assert np.allclose(hm.heights, h + 1.0)  # .npy rows run south to north, like Heightmap
     # A saved Heightmap states its resolution; 0.1 m/px resampled to 0.05 m/px keeps the nodes.
     Heightmap(h, 0.1).save(tmp_path / "hm.npy")
@@ -213,8 +252,10 @@ def test_npy_with_and_without_sidecar_and_resampling(tmp_path):
 
 def test_geotiff_reads_its_pixel_scale(tmp_path):
     h = np.random.default_rng(1).uniform(100, 101, (12, 16)).astype(np.float32)
-    geo = [(33550, "d", 3, (0.05, 0.05, 0.0), False),  # ModelPixelScale
-           (34735, "H", 8, (1, 1, 0, 1, 1024, 0, 1, 1), False)]  # projected model
+    geo = [
+        (33550, "d", 3, (0.05, 0.05, 0.0), False),  # ModelPixelScale
+        (34735, "H", 8, (1, 1, 0, 1, 1024, 0, 1, 1), False),
+    ]  # projected model
     tifffile.imwrite(tmp_path / "dem.tif", h, extratags=geo)
     hm = terrain.generate(import_spec(tmp_path, "dem.tif", subtract_min=True))
     assert np.allclose(hm.heights, h[::-1] - h.min(), atol=1e-5)
@@ -225,21 +266,24 @@ def test_geotiff_reads_its_pixel_scale(tmp_path):
 # ---------------------------------------------------------------- bad specs
 
 
-@pytest.mark.parametrize(("change", "field"), [
-    ({"family": "moon"}, "family"),
-    ({"size_m": [-1.0, 3.0]}, "size_m"),
-    ({"size_m": [4.0]}, "size_m"),
-    ({"resolution_m": 0}, "resolution_m"),
-    ({"resolution_m": 0.03}, "resolution_m"),  # 4 m is not a whole number of 3 cm pixels
-    ({"seed": -1}, "seed"),
-    ({"seed": None}, "seed"),
-    ({"colour": "red"}, "colour"),
-    ({"params": {"height_m": float("nan")}}, "params.height_m"),
-    ({"params": {"height_m": [0.1, 0.2, 0.3]}}, "params.height_m"),
-    ({"params": {"octaves": 0}}, "params.octaves"),
-    ({"params": {"heigth_m": 0.1}}, "params.heigth_m"),
-    ({"height_scales": [1, -2]}, "height_scales"),
-])
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"family": "moon"}, "family"),
+        ({"size_m": [-1.0, 3.0]}, "size_m"),
+        ({"size_m": [4.0]}, "size_m"),
+        ({"resolution_m": 0}, "resolution_m"),
+        ({"resolution_m": 0.03}, "resolution_m"),  # 4 m is not a whole number of 3 cm pixels
+        ({"seed": -1}, "seed"),
+        ({"seed": None}, "seed"),
+        ({"colour": "red"}, "colour"),
+        ({"params": {"height_m": float("nan")}}, "params.height_m"),
+        ({"params": {"height_m": [0.1, 0.2, 0.3]}}, "params.height_m"),
+        ({"params": {"octaves": 0}}, "params.octaves"),
+        ({"params": {"heigth_m": 0.1}}, "params.heigth_m"),
+        ({"height_scales": [1, -2]}, "height_scales"),
+    ],
+)
 def test_bad_specs_name_file_and_field(tmp_path, change, field):
     p = spec(tmp_path, "bad_spec.yaml", **change)
     with pytest.raises(terrain.SpecError) as e:
@@ -267,8 +311,14 @@ def test_bad_imports_name_file_and_field(tmp_path):
     cv2.imwrite(str(tmp_path / "a.png"), np.zeros((10, 10), np.uint8))
     fails("params.height_scale_m", file="a.png", file_resolution_m=0.05)
     # A size that does not match the file at the stated resolution.
-    p = write_spec(tmp_path / "imp.yaml", family="import", seed=0, resolution_m=0.05,
-                   size_m=[1.0, 1.0], params={"file": "ok.npy", "file_resolution_m": 0.05})
+    p = write_spec(
+        tmp_path / "imp.yaml",
+        family="import",
+        seed=0,
+        resolution_m=0.05,
+        size_m=[1.0, 1.0],
+        params={"file": "ok.npy", "file_resolution_m": 0.05},
+    )
     with pytest.raises(terrain.SpecError, match=r"imp\.yaml.*'size_m'.*does not match the file"):
         terrain.generate(p)
 
@@ -292,9 +342,21 @@ def test_cli_build_and_contact_sheet(tmp_path):
     outs = []
     for name, scale in [("train_bars_03", 1.0), ("train_slope_01", 7.0)]:
         out = tmp_path / f"{name}.npy"
-        subprocess.run(exe + ["terrain", "--spec", str(MAPS / "train" / f"{name}.yaml"),
-                              "--height-scale", str(scale), "--out", str(out),
-                              "--preview", str(tmp_path / f"{name}.png")], check=True)
+        subprocess.run(
+            exe
+            + [
+                "terrain",
+                "--spec",
+                str(MAPS / "train" / f"{name}.yaml"),
+                "--height-scale",
+                str(scale),
+                "--out",
+                str(out),
+                "--preview",
+                str(tmp_path / f"{name}.png"),
+            ],
+            check=True,
+        )
         outs.append(str(out))
     hm = Heightmap.load(outs[0])
     assert hm.heights.shape == (401, 601)
@@ -302,8 +364,9 @@ def test_cli_build_and_contact_sheet(tmp_path):
     assert info["meta"]["family"] == "bars" and info["meta"]["seed"] == 143
     prev = cv2.imread(str(tmp_path / "train_bars_03.png"))
     assert prev.shape == (401, 601, 3)  # one pixel per sample, north up
-    subprocess.run(exe + ["contact-sheet", "--inputs", *outs, "--out",
-                          str(tmp_path / "sheet.png")], check=True)
+    subprocess.run(
+        exe + ["contact-sheet", "--inputs", *outs, "--out", str(tmp_path / "sheet.png")], check=True
+    )
     sheet = cv2.imread(str(tmp_path / "sheet.png"))
     assert sheet is not None and sheet.shape[1] > 2 * 220
     assert not list(tmp_path.glob("*.part")) and not list(tmp_path.glob(".*"))
@@ -311,9 +374,22 @@ def test_cli_build_and_contact_sheet(tmp_path):
 
 def test_cli_bad_spec_is_one_clear_line(tmp_path):
     p = spec(tmp_path, "bad.yaml", family="moon")
-    r = subprocess.run([sys.executable, "-m", "krocktrav", "terrain", "--spec", str(p),
-                        "--out", str(tmp_path / "x.npy"), "--preview", str(tmp_path / "x.png")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "krocktrav",
+            "terrain",
+            "--spec",
+            str(p),
+            "--out",
+            str(tmp_path / "x.npy"),
+            "--preview",
+            str(tmp_path / "x.png"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "bad.yaml" in r.stderr and "'family'" in r.stderr
     assert "Traceback" not in r.stderr
 

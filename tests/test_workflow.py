@@ -14,8 +14,22 @@ import yaml
 from conftest import copy_project, snakemake
 
 SMALL = "tests/configs/small.yaml"
-LOG_COLUMNS = {"map", "seed", "episode", "t", "x", "y", "z", "qx", "qy", "qz", "qw",
-               "roll", "pitch", "yaw"}
+LOG_COLUMNS = {
+    "map",
+    "seed",
+    "episode",
+    "t",
+    "x",
+    "y",
+    "z",
+    "qx",
+    "qy",
+    "qz",
+    "qw",
+    "roll",
+    "pitch",
+    "yaw",
+}
 
 
 def test_mcap_reads_back(small_study):
@@ -26,8 +40,10 @@ def test_mcap_reads_back(small_study):
         reader = make_reader(f)
         summary = reader.get_summary()
         schemas = {s.name for s in summary.schemas.values()}
-        topics = {c.topic: summary.statistics.channel_message_counts[c.id]
-                  for c in summary.channels.values()}
+        topics = {
+            c.topic: summary.statistics.channel_message_counts[c.id]
+            for c in summary.channels.values()
+        }
         meta = {m.name: json.loads(m.metadata["json"]) for m in reader.iter_metadata()}
     assert "foxglove.PoseInFrame" in schemas
     cfg = yaml.safe_load((small_study / SMALL).read_text())["simulation"]
@@ -65,9 +81,14 @@ def test_mlflow_store_holds_test_auc(small_study):
     auc = by_id[selected["run_id"]].data.metrics["test_auc_small_test"]
     evaluation = json.loads((small_study / "results/small/evaluation/small_test.json").read_text())
     assert auc == pytest.approx(evaluation["auc"]) and 0.0 <= auc <= 1.0
-    # One child run per sweep point, under the study run.
+    # One child run per sweep point, under the study run, which holds the mean test AUC.
     points = [r for r in runs if r.data.tags.get("krocktrav.role") == "sweep-point"]
     assert len(points) == 2
+    study = json.loads((small_study / "results/small/mlflow/study.json").read_text())
+    assert all(p.data.tags["mlflow.parentRunId"] == study["study_run_id"] for p in points)
+    summary = pd.read_csv(small_study / "results/small/evaluation/summary.csv")
+    assert summary["map"].tolist() == ["small_test"]
+    assert by_id[study["study_run_id"]].data.metrics["test_auc_mean"] == pytest.approx(auc)
 
 
 def _planned(out: str) -> dict[str, int]:
@@ -102,7 +123,7 @@ def test_completed_study_plans_nothing(rerun_copy):
 
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"train": {"lr": 0.002}})
-    assert set(planned) == {"train", "select", "evaluate", "all"}, planned
+    assert set(planned) == {"train", "select", "evaluate", "evaluation_summary", "all"}, planned
     assert planned["train"] == 2
 
 
@@ -133,10 +154,24 @@ def test_interrupted_job_leaves_no_complete_looking_file(small_study, tmp_path):
 
     full = validate({**yaml.safe_load((small_study / "config.yaml").read_text()), **cfg})
     proc = subprocess.Popen(
-        [sys.executable, "-m", "krocktrav", "simulate", "--config", json.dumps(full),
-         "--map", "small_bumps", "--heightmap",
-         str(small_study / "results/small/terrain/small_bumps.npy"), "--seed", "0",
-         "--out", str(out)], cwd=small_study)
+        [
+            sys.executable,
+            "-m",
+            "krocktrav",
+            "simulate",
+            "--config",
+            json.dumps(full),
+            "--map",
+            "small_bumps",
+            "--heightmap",
+            str(small_study / "results/small/terrain/small_bumps.npy"),
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+        ],
+        cwd=small_study,
+    )
     time.sleep(4)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
@@ -158,12 +193,15 @@ def test_killed_campaign_finishes_with_rerun_incomplete(tmp_path):
     cfg = yaml.safe_load((work / SMALL).read_text())
     cfg["simulation"].update(seeds=[0, 1, 2], episodes_per_job=4, episode_s=6.0)
     (work / "long.yaml").write_text(yaml.safe_dump(cfg))
-    targets = [f"results/small/sim/{m}/seed{s}.mcap" for m in ("small_bumps", "small_steps")
-               for s in (0, 1, 2)]
-    cmd = [sys.executable, "-m", "snakemake", *targets, "--cores", "2", "--configfile",
-           "long.yaml"]
-    proc = subprocess.Popen(cmd, cwd=work, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    targets = [
+        f"results/small/sim/{m}/seed{s}.mcap"
+        for m in ("small_bumps", "small_steps")
+        for s in (0, 1, 2)
+    ]
+    cmd = [sys.executable, "-m", "snakemake", *targets, "--cores", "2", "--configfile", "long.yaml"]
+    proc = subprocess.Popen(
+        cmd, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.time() + 120
     while time.time() < deadline and not any((work / t).exists() for t in targets):
         time.sleep(0.2)
@@ -176,8 +214,9 @@ def test_killed_campaign_finishes_with_rerun_incomplete(tmp_path):
         read_mcap(work / t)  # every file that exists is whole
     # A killed Snakemake leaves its lock behind: the documented recovery is --unlock first.
     assert snakemake(work, "--unlock", "--configfile", "long.yaml").returncode == 0
-    res = snakemake(work, *targets, "--cores", "2", "--configfile", "long.yaml",
-                    "--rerun-incomplete")
+    res = snakemake(
+        work, *targets, "--cores", "2", "--configfile", "long.yaml", "--rerun-incomplete"
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     for t in targets:
         df, meta = read_mcap(work / t)

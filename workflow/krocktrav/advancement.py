@@ -23,8 +23,11 @@ def advancement(df: pd.DataFrame, window_s: float, rate_hz: float | None = None)
     """
     keys = [k for k in ("map", "seed", "episode") if k in df.columns]
     # One integer run id per episode; poses sorted by (run, t).
-    run = df.groupby(keys, sort=False, observed=True).ngroup().to_numpy() if keys else np.zeros(
-        len(df), np.int64)
+    run = (
+        df.groupby(keys, sort=False, observed=True).ngroup().to_numpy()
+        if keys
+        else np.zeros(len(df), np.int64)
+    )
     t = df["t"].to_numpy()
     order = np.lexsort((t, run))
     run_s, t_s = run[order], t[order]
@@ -48,8 +51,9 @@ def advancement(df: pd.DataFrame, window_s: float, rate_hz: float | None = None)
     return out
 
 
-def clean(df: pd.DataFrame, hm_bounds: tuple[float, float, float, float], cleaning: dict,
-          window_s: float) -> tuple[pd.DataFrame, pd.DataFrame]:
+def clean(
+    df: pd.DataFrame, hm_bounds: tuple[float, float, float, float], cleaning: dict, window_s: float
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Advancement plus the rows that survive cleaning, and per episode the rows dropped
     for each reason.
 
@@ -79,8 +83,9 @@ def clean(df: pd.DataFrame, hm_bounds: tuple[float, float, float, float], cleani
         counts[reason] = keep & masks[reason]
         keep &= ~masks[reason]
     counts["rows_out"] = keep
-    per_episode = (pd.DataFrame(counts).astype(np.int64)
-                   .groupby(groups, observed=True).sum().reset_index())
+    per_episode = (
+        pd.DataFrame(counts).astype(np.int64).groupby(groups, observed=True).sum().reset_index()
+    )
     return df[keep].reset_index(drop=True), per_episode
 
 
@@ -97,9 +102,15 @@ def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, dro
     # Keep what downstream stages need; joints stay in the log Parquet.
     cols = ["map", "seed", "episode", "t", "x", "y", "z", "roll", "pitch", "yaw", "advancement"]
     write_parquet(out_parquet, cleaned[cols])
-    write_json(drops_json, {"log": str(logs_parquet), "window_s": cfg["advancement"]["window_s"],
-                            **totals(per_episode),
-                            "episodes": per_episode.astype({"map": str}).to_dict("records")})
+    write_json(
+        drops_json,
+        {
+            "log": str(logs_parquet),
+            "window_s": cfg["advancement"]["window_s"],
+            **totals(per_episode),
+            "episodes": per_episode.astype({"map": str}).to_dict("records"),
+        },
+    )
 
 
 def summarise_drops(drops_jsons: list[str], out_csv: str) -> pd.DataFrame:
@@ -107,8 +118,9 @@ def summarise_drops(drops_jsons: list[str], out_csv: str) -> pd.DataFrame:
     from .io import atomic_path
 
     rows = [r for p in drops_jsons for r in read_json(p)["episodes"]]
-    table = pd.DataFrame(rows, columns=["map", "seed", "episode", "rows_in", *DROP_REASONS,
-                                        "rows_out"])
+    table = pd.DataFrame(
+        rows, columns=["map", "seed", "episode", "rows_in", *DROP_REASONS, "rows_out"]
+    )
     with atomic_path(out_csv) as tmp:
         table.to_csv(tmp, index=False)
     return table

@@ -110,6 +110,12 @@ def _evaluate(a):
     evaluate.run(cfg, a.selected, a.dataset, a.test_map, a.study, a.out)
 
 
+def _evaluation_summary(a):
+    from . import evaluate
+
+    evaluate.summarise(a.evaluations, a.selected, a.study, a.out)
+
+
 def _check_config(a):
     from . import config
 
@@ -216,6 +222,12 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--test-map", required=True)
     s.add_argument("--study", required=True)
     s.add_argument("--out", required=True)
+
+    s = cmd("evaluation-summary", _evaluation_summary, "all test maps in one table, to MLflow")
+    s.add_argument("--evaluations", nargs="+", required=True)
+    s.add_argument("--selected", required=True)
+    s.add_argument("--study", required=True)
+    s.add_argument("--out", required=True, help="CSV")
     return p
 
 

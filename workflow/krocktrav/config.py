@@ -56,8 +56,10 @@ def validate(config: dict, source: str = "config", partial: bool = False) -> dic
     if partial:
         schema["required"] = []
     # Check before filling defaults so that messages refer to what the user wrote.
-    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(config),
-                    key=lambda e: list(map(str, e.absolute_path)))
+    errors = sorted(
+        jsonschema.Draft202012Validator(schema).iter_errors(config),
+        key=lambda e: list(map(str, e.absolute_path)),
+    )
     if errors:
         lines = [f"{source}: {_key(e)}: {e.message}" for e in errors]
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines))

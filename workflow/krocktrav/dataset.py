@@ -55,8 +55,9 @@ def _run_is_validation(df: pd.DataFrame, fraction: float, seed: int) -> np.ndarr
     keys = df["map"].astype(str) + "/" + df["seed"].astype(str) + "/" + df["episode"].astype(str)
     codes, uniques = pd.factorize(keys)
     if len(uniques) < 2:
-        raise ValueError(f"dataset.validation_by 'runs' needs at least 2 training runs, "
-                         f"got {len(uniques)}")
+        raise ValueError(
+            f"dataset.validation_by 'runs' needs at least 2 training runs, got {len(uniques)}"
+        )
     h = np.array([zlib.crc32(f"{seed}:{u}".encode()) for u in uniques], dtype=np.uint64)
     k = min(len(uniques) - 1, max(1, round(fraction * len(uniques))))
     held = np.zeros(len(uniques), bool)
@@ -103,8 +104,10 @@ def _map_stats(s: pd.DataFrame, geo: dict, role: str) -> dict:
     return {
         "role": role,
         **{k: v for k, v in _split_stats(s).items() if k != "maps"},
-        "advancement_m": {q: float(np.percentile(adv, p)) if len(adv) else None
-                          for q, p in (("p5", 5), ("p50", 50), ("p95", 95))},
+        "advancement_m": {
+            q: float(np.percentile(adv, p)) if len(adv) else None
+            for q, p in (("p5", 5), ("p50", 50), ("p95", 95))
+        },
         "with_outside_pixels": int((out > 0).sum()),
         "skipped": geo.get("skipped", {}),
     }
@@ -145,65 +148,93 @@ def build(cfg: dict, patch_dirs: list[str], out_dir: str) -> dict:
         splits[f"test_{m}"] = by_map[m]
     for name, s in splits.items():
         if s.empty:
-            raise ValueError(f"dataset split '{name}' is empty (maps {r}, validation by "
-                             f"{dcfg['validation_by']}: too few runs for the fraction?)")
+            raise ValueError(
+                f"dataset split '{name}' is empty (maps {r}, validation by "
+                f"{dcfg['validation_by']}: too few runs for the fraction?)"
+            )
     for name, s in splits.items():
         write_parquet(out / f"{name}.parquet", s.reset_index(drop=True))
     card = {
         "roles": r,
         "unused_maps": unused,
         "validation_by": dcfg["validation_by"],
-        "validation_fraction": dcfg["validation_fraction"] if dcfg["validation_by"] == "runs"
+        "validation_fraction": dcfg["validation_fraction"]
+        if dcfg["validation_by"] == "runs"
         else None,
         "geometry": shared,
         "splits": {name: _split_stats(s) for name, s in splits.items()},
         "maps": {m: _map_stats(by_map[m], geos[m], role_of.get(m, "unused")) for m in by_map},
-        "files": {"card_md": "card.md", "histogram": "advancement.png",
-                  "gallery": "gallery.png"},
+        "files": {"card_md": "card.md", "histogram": "advancement.png", "gallery": "gallery.png"},
     }
     _histograms(splits, shared["threshold_m"], out / "advancement.png")
     _gallery(splits["train"], shared, out / "gallery.png", dcfg["seed"])
     with atomic_path(out / "card.md") as tmp:
         tmp.write_text(card_markdown(card))
     write_json(out / "card.json", card)
-    print(f"dataset {out}: " + ", ".join(f"{k} {v['samples']}" for k, v in card["splits"].items())
-          + (f"; maps with no role, not used: {unused}" if unused else ""), file=sys.stderr)
+    print(
+        f"dataset {out}: "
+        + ", ".join(f"{k} {v['samples']}" for k, v in card["splits"].items())
+        + (f"; maps with no role, not used: {unused}" if unused else ""),
+        file=sys.stderr,
+    )
     return card
 
 
 def card_markdown(card: dict) -> str:
     g = card["geometry"]
-    val = (f"held-out runs ({card['validation_fraction']:.0%} of the training runs, by hash)"
-           if card["validation_by"] == "runs" else f"held-out maps {card['roles']['validation']}")
+    val = (
+        f"held-out runs ({card['validation_fraction']:.0%} of the training runs, by hash)"
+        if card["validation_by"] == "runs"
+        else f"held-out maps {card['roles']['validation']}"
+    )
     lines = [
-        "# Dataset card", "",
+        "# Dataset card",
+        "",
         f"Patches {g['pixels']}x{g['pixels']} px at {g['resolution_m']} m/px: "
         f"{g['behind_m']:.2f} m behind the pose, {g['ahead_m']:.2f} m ahead. "
         f"Label: traversable iff advancement over {g['window_s']} s > {g['threshold_m']:.3f} m.",
-        f"Validation: {val}. Each test map is its own test set.", "",
-        "## Splits", "",
+        f"Validation: {val}. Each test map is its own test set.",
+        "",
+        "## Splits",
+        "",
         "| split | samples | traversable | not traversable | traversable share | runs | maps |",
         "|---|---|---|---|---|---|---|",
     ]
     for name, s in card["splits"].items():
-        lines.append(f"| {name} | {s['samples']} | {s['traversable']} | {s['not_traversable']} "
-                     f"| {s['traversable_fraction']:.3f} | {s['runs']} | {', '.join(s['maps'])} |")
-    lines += ["", "## Maps", "",
-              "| map | role | samples | traversable | not traversable | traversable share "
-              "| advancement p5 / p50 / p95 (m) | with off-map pixels | skipped |",
-              "|---|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {name} | {s['samples']} | {s['traversable']} | {s['not_traversable']} "
+            f"| {s['traversable_fraction']:.3f} | {s['runs']} | {', '.join(s['maps'])} |"
+        )
+    lines += [
+        "",
+        "## Maps",
+        "",
+        "| map | role | samples | traversable | not traversable | traversable share "
+        "| advancement p5 / p50 / p95 (m) | with off-map pixels | skipped |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for m, s in card["maps"].items():
         a = s["advancement_m"]
         skipped = ", ".join(f"{k} {v}" for k, v in s["skipped"].items() if v) or "none"
-        lines.append(f"| {m} | {s['role']} | {s['samples']} | {s['traversable']} "
-                     f"| {s['not_traversable']} | {s['traversable_fraction']:.3f} "
-                     f"| {a['p5']:.3f} / {a['p50']:.3f} / {a['p95']:.3f} "
-                     f"| {s['with_outside_pixels']} | {skipped} |")
+        lines.append(
+            f"| {m} | {s['role']} | {s['samples']} | {s['traversable']} "
+            f"| {s['not_traversable']} | {s['traversable_fraction']:.3f} "
+            f"| {a['p5']:.3f} / {a['p50']:.3f} / {a['p95']:.3f} "
+            f"| {s['with_outside_pixels']} | {skipped} |"
+        )
     if card["unused_maps"]:
         lines += ["", f"Maps given but matching no role (not used): {card['unused_maps']}."]
-    lines += ["", "## Advancement", "", "![advancement histograms](advancement.png)", "",
-              "## Example patches (training split)", "",
-              "![gallery](gallery.png)", ""]
+    lines += [
+        "",
+        "## Advancement",
+        "",
+        "![advancement histograms](advancement.png)",
+        "",
+        "## Example patches (training split)",
+        "",
+        "![gallery](gallery.png)",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -230,8 +261,7 @@ def _histograms(splits: dict[str, pd.DataFrame], threshold: float, path: Path) -
         ax.set_xlabel("advancement (m)")
         ax.legend(fontsize=6)
     axes[0, 0].set_ylabel("samples")
-    fig.suptitle(f"advancement per split and map; dashed: threshold {threshold:.3f} m",
-                 fontsize=9)
+    fig.suptitle(f"advancement per split and map; dashed: threshold {threshold:.3f} m", fontsize=9)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
@@ -242,8 +272,13 @@ def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
     """GALLERY_PER_CLASS random examples of each class (rows), pose marked, robot moving right."""
     plt = _plt()
     rng = np.random.default_rng(seed)
-    fig, axes = plt.subplots(2, GALLERY_PER_CLASS, figsize=(1.5 * GALLERY_PER_CLASS + 1, 4.0),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        2,
+        GALLERY_PER_CLASS,
+        figsize=(1.5 * GALLERY_PER_CLASS + 1, 4.0),
+        squeeze=False,
+        layout="constrained",
+    )
     res, pc = geo["resolution_m"], geo["behind_m"] / geo["resolution_m"]
     pr = (geo["pixels"] - 1) / 2
     picks = {}
@@ -260,14 +295,20 @@ def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
                 ax.axis("off")
                 continue
             row = s.iloc[picks[label][j]]
-            im = ax.imshow(patches[j], cmap="terrain", vmin=-lim, vmax=lim,
-                           extent=(-pc * res, (geo["pixels"] - 1 - pc) * res, -pr * res, pr * res))
+            im = ax.imshow(
+                patches[j],
+                cmap="terrain",
+                vmin=-lim,
+                vmax=lim,
+                extent=(-pc * res, (geo["pixels"] - 1 - pc) * res, -pr * res, pr * res),
+            )
             ax.plot(0, 0, "r+", ms=8)
             ax.set_title(f"{row['map']}\nadv {row['advancement']:.2f} m", fontsize=7)
         ax_row[0].set_ylabel("traversable" if label else "not traversable", fontsize=8)
     fig.colorbar(im, ax=axes, shrink=0.8, label="height rel. pose (m)")
-    fig.suptitle("training patches: robot at + moving left to right (x: m ahead, y: m left)",
-                 fontsize=9)
+    fig.suptitle(
+        "training patches: robot at + moving left to right (x: m ahead, y: m left)", fontsize=9
+    )
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
     plt.close(fig)
@@ -276,11 +317,14 @@ def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
 class PatchSet:
     """Patches and labels of one split, gathered from the maps' memory-mapped arrays."""
 
-    def __init__(self, split_parquet: str | Path | None = None, *,
-                 samples: pd.DataFrame | None = None):
+    def __init__(
+        self, split_parquet: str | Path | None = None, *, samples: pd.DataFrame | None = None
+    ):
         self.samples = pd.read_parquet(split_parquet) if samples is None else samples
-        self._arrays = {d: np.load(Path(d) / "patches.npy", mmap_mode="r")
-                        for d in self.samples["patch_dir"].unique()}
+        self._arrays = {
+            d: np.load(Path(d) / "patches.npy", mmap_mode="r")
+            for d in self.samples["patch_dir"].unique()
+        }
         shapes = {a.shape[1:] for a in self._arrays.values()}
         if len(shapes) > 1:
             raise ValueError(f"patch arrays of {list(self._arrays)} differ in shape: {shapes}")

@@ -20,15 +20,21 @@ def select(cfg: dict, metrics_jsons: list[str], out_json: str) -> dict:
     if not scored:
         raise ValueError(f"no sweep point has a validation AUC ({metrics_jsons})")
     best = max(scored, key=lambda p: (p["val_auc"], -p["point"]))
-    chosen = {"point": best["point"], "val_auc": best["val_auc"], "run_id": best["run_id"],
-              "model_path": best["model_path"], "hyperparameters": best["hyperparameters"],
-              "candidates": {p["point"]: p["val_auc"] for p in points}}
+    chosen = {
+        "point": best["point"],
+        "val_auc": best["val_auc"],
+        "run_id": best["run_id"],
+        "model_path": best["model_path"],
+        "hyperparameters": best["hyperparameters"],
+        "candidates": {p["point"]: p["val_auc"] for p in points},
+    }
     write_json(out_json, chosen)
     return chosen
 
 
-def run(cfg: dict, selected_json: str, dataset_dir: str, test_map: str, study_json: str,
-        out_json: str) -> dict:
+def run(
+    cfg: dict, selected_json: str, dataset_dir: str, test_map: str, study_json: str, out_json: str
+) -> dict:
     """Evaluate the chosen model on one test map, log to its MLflow run, write JSON + ROC."""
     import matplotlib
 
@@ -62,8 +68,40 @@ def run(cfg: dict, selected_json: str, dataset_dir: str, test_map: str, study_js
 
     open_study(study_json)
     with mlflow.start_run(run_id=chosen["run_id"]):
-        mlflow.log_metrics({f"test_{k}_{test_map}": float(v) for k, v in m.items()
-                            if not isinstance(v, float) or np.isfinite(v)})
+        mlflow.log_metrics(
+            {
+                f"test_{k}_{test_map}": float(v)
+                for k, v in m.items()
+                if not isinstance(v, float) or np.isfinite(v)
+            }
+        )
         mlflow.log_artifact(str(roc_png), artifact_path="test")
     write_json(out_json, result)
     return result
+
+
+def summarise(
+    evaluation_jsons: list[str], selected_json: str, study_json: str, out_csv: str
+) -> dict:
+    """One table of every test map's metrics; the mean AUC goes to MLflow with it."""
+    import mlflow
+    import pandas as pd
+
+    table = pd.DataFrame([read_json(p) for p in evaluation_jsons]).sort_values("map")
+    with atomic_path(out_csv) as tmp:
+        table.to_csv(tmp, index=False)
+    finite = table["auc"].dropna()
+    summary = {
+        "test_auc_mean": float(finite.mean()) if len(finite) else float("nan"),
+        "test_accuracy_mean": float(table["accuracy"].mean()),
+        "test_maps": int(len(table)),
+        "test_maps_with_auc": int(len(finite)),
+    }
+    chosen = read_json(selected_json)
+    study = open_study(study_json)
+    # On the chosen point's run (beside its per-map metrics) and on the study's parent run.
+    for run_id in (chosen["run_id"], study["study_run_id"]):
+        with mlflow.start_run(run_id=run_id):
+            mlflow.log_metrics({k: v for k, v in summary.items() if np.isfinite(v)})
+            mlflow.log_artifact(out_csv, artifact_path="test")
+    return summary

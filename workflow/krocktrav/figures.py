@@ -9,8 +9,12 @@ from .heightmap import Heightmap
 from .io import atomic_path
 
 
-def trajectories(heightmap_path: str, advancement_parquets: list[str], out_png: str,
-                 window_s: float | None = None) -> None:
+def trajectories(
+    heightmap_path: str,
+    advancement_parquets: list[str],
+    out_png: str,
+    window_s: float | None = None,
+) -> None:
     """Every cleaned path of one map over its hillshade, coloured by advancement."""
     import matplotlib
 
@@ -31,14 +35,27 @@ def trajectories(heightmap_path: str, advancement_parquets: list[str], out_png: 
         lim = max(0.05, float(np.nanpercentile(np.abs(df["advancement"]), 99)))
         sc = None
         for _, run in df.groupby(["seed", "episode"], observed=True):
-            sc = ax.scatter(run["x"], run["y"], c=run["advancement"], s=1.5, cmap="RdYlGn",
-                            vmin=-lim, vmax=lim, linewidths=0)
+            sc = ax.scatter(
+                run["x"],
+                run["y"],
+                c=run["advancement"],
+                s=1.5,
+                cmap="RdYlGn",
+                vmin=-lim,
+                vmax=lim,
+                linewidths=0,
+            )
         label = "advancement (m)" + (f" over {window_s:g} s" if window_s else "")
         fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
     name = hm.meta.get("spec", heightmap_path)
-    ax.set(xlabel="x (m)", ylabel="y (m)", xlim=(xmin, xmax), ylim=(ymin, ymax),
-           title=f"{len(df.groupby(['seed', 'episode'], observed=True)) if len(df) else 0} runs"
-                 f" on {name}")
+    ax.set(
+        xlabel="x (m)",
+        ylabel="y (m)",
+        xlim=(xmin, xmax),
+        ylim=(ymin, ymax),
+        title=f"{len(df.groupby(['seed', 'episode'], observed=True)) if len(df) else 0} runs"
+        f" on {name}",
+    )
     ax.title.set_fontsize(8)
     fig.tight_layout()
     with atomic_path(out_png) as tmp:

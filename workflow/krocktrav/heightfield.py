@@ -27,8 +27,9 @@ from .heightmap import Heightmap
 MAX_SAMPLES = 2_097_152
 
 
-def tile_ranges(shape: tuple[int, int], max_samples: int = MAX_SAMPLES
-                ) -> list[tuple[slice, slice]]:
+def tile_ranges(
+    shape: tuple[int, int], max_samples: int = MAX_SAMPLES
+) -> list[tuple[slice, slice]]:
     """(rows, cols) slices of the fewest near-square tiles of at most `max_samples` each.
 
     Neighbouring tiles share two rows or columns (one overlapping cell), so each seam lies
@@ -57,16 +58,22 @@ def tile_ranges(shape: tuple[int, int], max_samples: int = MAX_SAMPLES
         return [round(i * (n - 1) / k) for i in range(k + 1)]
 
     ry, rx = cuts(ny, ty), cuts(nx, tx)
-    return [(slice(ry[a], min(ry[a + 1] + 2, ny)), slice(rx[b], min(rx[b + 1] + 2, nx)))
-            for a in range(ty) for b in range(tx)]
+    return [
+        (slice(ry[a], min(ry[a + 1] + 2, ny)), slice(rx[b], min(rx[b + 1] + 2, nx)))
+        for a in range(ty)
+        for b in range(tx)
+    ]
 
 
-def _add_one(client, h: np.ndarray, res: float, x0: float, y0: float,
-             lateral_friction: float) -> int:
+def _add_one(
+    client, h: np.ndarray, res: float, x0: float, y0: float, lateral_friction: float
+) -> int:
     ny, nx = h.shape
     if nx * ny > MAX_SAMPLES:  # never hand PyBullet a grid it would corrupt
-        raise ValueError(f"heightfield tile of {ny}x{nx} = {nx * ny} samples is over "
-                         f"PyBullet's limit of {MAX_SAMPLES} samples")
+        raise ValueError(
+            f"heightfield tile of {ny}x{nx} = {nx * ny} samples is over "
+            f"PyBullet's limit of {MAX_SAMPLES} samples"
+        )
     hmin, hmax = float(h.min()), float(h.max())
     shape = client.createCollisionShape(
         client.GEOM_HEIGHTFIELD,
@@ -83,8 +90,9 @@ def _add_one(client, h: np.ndarray, res: float, x0: float, y0: float,
     return body
 
 
-def add_heightfield_tiles(client, hm: Heightmap, lateral_friction: float = 1.0,
-                          max_samples: int = MAX_SAMPLES) -> list[int]:
+def add_heightfield_tiles(
+    client, hm: Heightmap, lateral_friction: float = 1.0, max_samples: int = MAX_SAMPLES
+) -> list[int]:
     """Create the terrain in `client` as one or more heightfield bodies; returns their ids.
 
     One body when the map has at most `max_samples` samples, else tiles sharing their
@@ -94,8 +102,9 @@ def add_heightfield_tiles(client, hm: Heightmap, lateral_friction: float = 1.0,
     for rows, cols in tile_ranges(hm.heights.shape, max_samples):
         x0 = hm.origin[0] + cols.start * hm.resolution
         y0 = hm.origin[1] + rows.start * hm.resolution
-        ids.append(_add_one(client, hm.heights[rows, cols], hm.resolution, x0, y0,
-                            lateral_friction))
+        ids.append(
+            _add_one(client, hm.heights[rows, cols], hm.resolution, x0, y0, lateral_friction)
+        )
     return ids
 
 
@@ -134,9 +143,9 @@ def ray_heights(client, x, y, z_top: float, z_bottom: float) -> np.ndarray:
     out = np.full(x.shape, np.nan)
     batch = 16384  # rayTestBatch takes at most this many rays per call
     for s in range(0, x.size, batch):
-        xs, ys = x[s:s + batch], y[s:s + batch]
+        xs, ys = x[s : s + batch], y[s : s + batch]
         frm = np.stack([xs, ys, np.full_like(xs, z_top)], 1).tolist()
         to = np.stack([xs, ys, np.full_like(xs, z_bottom)], 1).tolist()
         hits = client.rayTestBatch(frm, to)
-        out[s:s + batch] = [hit[3][2] if hit[0] >= 0 else np.nan for hit in hits]
+        out[s : s + batch] = [hit[3][2] if hit[0] >= 0 else np.nan for hit in hits]
     return out

@@ -28,8 +28,9 @@ class Heightmap:
     def __post_init__(self) -> None:
         self.heights = np.asarray(self.heights, dtype=np.float32)
         if self.heights.ndim != 2 or min(self.heights.shape) < 2:
-            raise ValueError(f"heights must be a 2-D array of at least 2x2, "
-                             f"got {self.heights.shape}")
+            raise ValueError(
+                f"heights must be a 2-D array of at least 2x2, got {self.heights.shape}"
+            )
         if not np.isfinite(self.heights).all():
             raise ValueError("heights contain NaN or infinite values")
         if not (self.resolution > 0):

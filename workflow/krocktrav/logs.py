@@ -76,13 +76,22 @@ def _to_frame(path, poses, joints, meta) -> pd.DataFrame:
     if (ep < 0).any():
         raise LogError(f"{path}: poses before the first episode start")
     roll, pitch, yaw = _euler(p[:, 4:8])
-    df = pd.DataFrame({
-        "episode": ep.astype(np.int32),
-        "t": (log_ns - starts[ep]) / 1e9,
-        "x": p[:, 1], "y": p[:, 2], "z": p[:, 3],
-        "qx": p[:, 4], "qy": p[:, 5], "qz": p[:, 6], "qw": p[:, 7],
-        "roll": roll, "pitch": pitch, "yaw": yaw,
-    })
+    df = pd.DataFrame(
+        {
+            "episode": ep.astype(np.int32),
+            "t": (log_ns - starts[ep]) / 1e9,
+            "x": p[:, 1],
+            "y": p[:, 2],
+            "z": p[:, 3],
+            "qx": p[:, 4],
+            "qy": p[:, 5],
+            "qz": p[:, 6],
+            "qw": p[:, 7],
+            "roll": roll,
+            "pitch": pitch,
+            "yaw": yaw,
+        }
+    )
     names = meta["robot"].get("joint_names") or []
     if joints:
         if len(joints) != len(poses):

@@ -41,5 +41,9 @@ def summary(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5) -> di
         "precision": tp / max(1, tp + fp),
         "recall": tp / max(1, tp + fn),
         "majority_accuracy": max(labels.mean(), 1 - labels.mean()) if len(labels) else 0.0,
-        "tp": tp, "tn": tn, "fp": fp, "fn": fn, "samples": int(len(labels)),
+        "tp": tp,
+        "tn": tn,
+        "fp": fp,
+        "fn": fn,
+        "samples": int(len(labels)),
     }

@@ -11,8 +11,12 @@ from torch import nn
 class SqueezeExcite(nn.Module):
     def __init__(self, ch: int, reduction: int = 4):
         super().__init__()
-        self.fc = nn.Sequential(nn.Linear(ch, ch // reduction), nn.ReLU(inplace=True),
-                                nn.Linear(ch // reduction, ch), nn.Sigmoid())
+        self.fc = nn.Sequential(
+            nn.Linear(ch, ch // reduction),
+            nn.ReLU(inplace=True),
+            nn.Linear(ch // reduction, ch),
+            nn.Sigmoid(),
+        )
 
     def forward(self, x):
         return x * self.fc(x.mean((2, 3)))[:, :, None, None]
@@ -63,11 +67,18 @@ class SmallCNN(nn.Module):
     def __init__(self, pixels: int):
         super().__init__()
         self.conv = nn.Sequential(
-            nn.Conv2d(1, 5, 3), nn.ReLU(), nn.Conv2d(5, 5, 3), nn.ReLU(), nn.MaxPool2d(2),
-            nn.Conv2d(5, 5, 3), nn.ReLU())
+            nn.Conv2d(1, 5, 3),
+            nn.ReLU(),
+            nn.Conv2d(5, 5, 3),
+            nn.ReLU(),
+            nn.MaxPool2d(2),
+            nn.Conv2d(5, 5, 3),
+            nn.ReLU(),
+        )
         side = ((pixels - 4) // 2) - 2
-        self.fc = nn.Sequential(nn.Flatten(), nn.Linear(5 * side * side, 128), nn.ReLU(),
-                                nn.Linear(128, 1))
+        self.fc = nn.Sequential(
+            nn.Flatten(), nn.Linear(5 * side * side, 128), nn.ReLU(), nn.Linear(128, 1)
+        )
 
     def features(self, x):
         return self.conv(x)

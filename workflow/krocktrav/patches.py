@@ -74,14 +74,22 @@ def geometry(robot_geometry: dict, calibration: dict, resolution_m: float) -> Pa
     behind = robot_geometry["length_m"] - robot_geometry["head_offset_m"]
     ahead = robot_geometry["head_offset_m"] + calibration["max_advancement_m"]
     if not (behind > 0 and ahead > 0 and resolution_m > 0):
-        raise ValueError(f"patch geometry: behind {behind} m, ahead {ahead} m and resolution "
-                         f"{resolution_m} m must be > 0 (robot {robot_geometry}, calibration "
-                         f"max advancement {calibration['max_advancement_m']} m)")
+        raise ValueError(
+            f"patch geometry: behind {behind} m, ahead {ahead} m and resolution "
+            f"{resolution_m} m must be > 0 (robot {robot_geometry}, calibration "
+            f"max advancement {calibration['max_advancement_m']} m)"
+        )
     behind_px = math.ceil(behind / resolution_m - 1e-9)
     ahead_px = math.ceil(ahead / resolution_m - 1e-9)
     ahead_px += (behind_px + ahead_px) % 2
-    return PatchGeometry(resolution_m, behind_px * resolution_m, ahead_px * resolution_m,
-                         behind_px + ahead_px + 1, behind, ahead)
+    return PatchGeometry(
+        resolution_m,
+        behind_px * resolution_m,
+        ahead_px * resolution_m,
+        behind_px + ahead_px + 1,
+        behind,
+        ahead,
+    )
 
 
 def _check_poses(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
@@ -89,19 +97,24 @@ def _check_poses(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -
         raise ValueError(f"poses: x, y, yaw lengths differ ({len(x)}, {len(y)}, {len(yaw)})")
     bad = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(yaw))
     if bad.any():
-        raise ValueError(f"poses: {int(bad.sum())} of {len(x)} have a NaN or infinite x, y or "
-                         f"yaw (first at index {int(np.argmax(bad))})")
+        raise ValueError(
+            f"poses: {int(bad.sum())} of {len(x)} have a NaN or infinite x, y or "
+            f"yaw (first at index {int(np.argmax(bad))})"
+        )
     xmin, xmax, ymin, ymax = hm.bounds
     off = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
     if off.any():
         i = int(np.argmax(off))
-        raise ValueError(f"poses: {int(off.sum())} of {len(x)} lie outside the map "
-                         f"x [{xmin}, {xmax}], y [{ymin}, {ymax}] m (first: index {i} at "
-                         f"({x[i]:.3f}, {y[i]:.3f})); drop them first (patches.run counts them)")
+        raise ValueError(
+            f"poses: {int(off.sum())} of {len(x)} lie outside the map "
+            f"x [{xmin}, {xmax}], y [{ymin}, {ymax}] m (first: index {i} at "
+            f"({x[i]:.3f}, {y[i]:.3f})); drop them first (patches.run counts them)"
+        )
 
 
-def affine(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray,
-           geo: PatchGeometry) -> np.ndarray:
+def affine(
+    hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, geo: PatchGeometry
+) -> np.ndarray:
     """Per pose, the 2x3 matrix taking patch pixel (c, r) to fractional map pixel (col, row).
 
     From wx = x + s cos - l sin, wy = y + s sin + l cos with s = -behind + c res and
@@ -128,8 +141,9 @@ def _edge_patches(m: np.ndarray, p: int, shape: tuple[int, int]) -> np.ndarray:
     return ((cc < -_EDGE_EPS_PX) | (cc > hi)).any(axis=(1, 2))
 
 
-def _inside_columns(m: np.ndarray, grid: np.ndarray,
-                    shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+def _inside_columns(
+    m: np.ndarray, grid: np.ndarray, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
     """For each patch (m: (k, 2, 3)) and patch row, the column range [lo, hi] on the map.
 
     Along a patch row the map coordinate is linear in the column, u = a c + b, so the
@@ -151,8 +165,9 @@ def _inside_columns(m: np.ndarray, grid: np.ndarray,
     return lo, hi
 
 
-def cut(hm: Heightmap, x, y, yaw, geo: PatchGeometry,
-        fill_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def cut(
+    hm: Heightmap, x, y, yaw, geo: PatchGeometry, fill_m: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Patches (n, pixels, pixels) float32 relative to the height at each pose, and the
     fraction of each patch that fell outside the map (those pixels hold `fill_m`).
 
@@ -234,9 +249,11 @@ def threshold_m(patches_cfg: dict, calibration: dict) -> float:
     else:
         thr = float(patches_cfg["threshold_fraction"] * calibration["mean_advancement_m"])
     if thr >= calibration["max_advancement_m"]:
-        raise ValueError(f"label threshold {thr:.3f} m >= the calibrated maximum flat-ground "
-                         f"advancement {calibration['max_advancement_m']:.3f} m over "
-                         f"{calibration['window_s']} s: no sample could be traversable")
+        raise ValueError(
+            f"label threshold {thr:.3f} m >= the calibrated maximum flat-ground "
+            f"advancement {calibration['max_advancement_m']:.3f} m over "
+            f"{calibration['window_s']} s: no sample could be traversable"
+        )
     return thr
 
 
@@ -251,8 +268,14 @@ def _read_runs(paths: list[str]) -> tuple[pd.DataFrame, list[str]]:
     return df, empty
 
 
-def run(cfg: dict, heightmap_path: str, advancement_parquets: list[str], calibration_path: str,
-        out_dir: str, robot_geometry: dict | None = None) -> dict:
+def run(
+    cfg: dict,
+    heightmap_path: str,
+    advancement_parquets: list[str],
+    calibration_path: str,
+    out_dir: str,
+    robot_geometry: dict | None = None,
+) -> dict:
     """Cut and label the patches of one map; returns what geometry.json holds.
 
     `robot_geometry` overrides the body measured from the URDF (tests)."""
@@ -269,20 +292,27 @@ def run(cfg: dict, heightmap_path: str, advancement_parquets: list[str], calibra
     thr = threshold_m(pcfg, cal)
     df, empty = _read_runs(advancement_parquets)
     if df.empty:
-        raise ValueError(f"no clean poses in any of {advancement_parquets}: nothing to cut "
-                         f"(see the .drops.json beside them)")
+        raise ValueError(
+            f"no clean poses in any of {advancement_parquets}: nothing to cut "
+            f"(see the .drops.json beside them)"
+        )
     poses_in = len(df)
     df = subsample(df, pcfg["rate_hz"])
     xmin, xmax, ymin, ymax = hm.bounds
     xs, ys = df["x"].to_numpy(), df["y"].to_numpy()
     finite = np.isfinite(xs) & np.isfinite(ys) & np.isfinite(df["yaw"].to_numpy())
     on_map = finite & (xs >= xmin) & (xs <= xmax) & (ys >= ymin) & (ys <= ymax)
-    skipped = {"empty_runs": len(empty), "pose_not_finite": int((~finite).sum()),
-               "pose_outside_map": int((finite & ~on_map).sum())}
+    skipped = {
+        "empty_runs": len(empty),
+        "pose_not_finite": int((~finite).sum()),
+        "pose_outside_map": int((finite & ~on_map).sum()),
+    }
     df = df[on_map].reset_index(drop=True)
     if df.empty:
-        raise ValueError(f"{heightmap_path}: every pose is off the map or not finite "
-                         f"({skipped}); the advancement tables do not belong to this map?")
+        raise ValueError(
+            f"{heightmap_path}: every pose is off the map or not finite "
+            f"({skipped}); the advancement tables do not belong to this map?"
+        )
     patches, outside = cut(hm, df["x"], df["y"], df["yaw"], geo, pcfg["fill_m"])
     keep = outside <= pcfg["max_outside_fraction"]
     skipped["too_far_outside_map"] = int((~keep).sum())
@@ -294,23 +324,38 @@ def run(cfg: dict, heightmap_path: str, advancement_parquets: list[str], calibra
     out = Path(out_dir)
     write_npy(out / "patches.npy", patches)
     write_parquet(out / "samples.parquet", samples)
-    info = {**asdict(geo), "pose_row": geo.pose_row, "pose_col": geo.pose_col,
-            "threshold_m": thr, "window_s": cal["window_s"],
-            "max_advancement_m": cal["max_advancement_m"], "fill_m": pcfg["fill_m"],
-            "rate_hz": pcfg["rate_hz"], "robot": robot_geometry, "poses_in": poses_in,
-            "poses_subsampled": int(len(on_map)), "skipped": skipped,
-            "empty_run_files": empty, "samples": int(len(samples)),
-            "traversable": int(samples["label"].sum()),
-            "with_outside_pixels": int((outside > 0).sum())}
+    info = {
+        **asdict(geo),
+        "pose_row": geo.pose_row,
+        "pose_col": geo.pose_col,
+        "threshold_m": thr,
+        "window_s": cal["window_s"],
+        "max_advancement_m": cal["max_advancement_m"],
+        "fill_m": pcfg["fill_m"],
+        "rate_hz": pcfg["rate_hz"],
+        "robot": robot_geometry,
+        "poses_in": poses_in,
+        "poses_subsampled": int(len(on_map)),
+        "skipped": skipped,
+        "empty_run_files": empty,
+        "samples": int(len(samples)),
+        "traversable": int(samples["label"].sum()),
+        "with_outside_pixels": int((outside > 0).sum()),
+    }
     write_json(out / "geometry.json", info)
     # The rule's log: skips are reported, never silent.
-    print(f"patches {out}: {len(samples)} samples ({info['traversable']} traversable) from "
-          f"{poses_in} poses at {pcfg['rate_hz']} Hz; {geo.pixels}x{geo.pixels} px; "
-          f"skipped {skipped}", file=sys.stderr)
+    print(
+        f"patches {out}: {len(samples)} samples ({info['traversable']} traversable) from "
+        f"{poses_in} poses at {pcfg['rate_hz']} Hz; {geo.pixels}x{geo.pixels} px; "
+        f"skipped {skipped}",
+        file=sys.stderr,
+    )
     return info
 
 
 def load(patch_dir: str | os.PathLike, mmap: bool = True) -> tuple[np.ndarray, pd.DataFrame]:
     d = Path(patch_dir)
-    return (np.load(d / "patches.npy", mmap_mode="r" if mmap else None),
-            pd.read_parquet(d / "samples.parquet"))
+    return (
+        np.load(d / "patches.npy", mmap_mode="r" if mmap else None),
+        pd.read_parquet(d / "samples.parquet"),
+    )

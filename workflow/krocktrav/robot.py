@@ -145,8 +145,13 @@ def _rotate(q, v: np.ndarray) -> np.ndarray:
     x, y, z, w = q
     vx, vy, vz = v
     tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    return np.array([vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
-                     vz + w * tz + x * ty - y * tx])
+    return np.array(
+        [
+            vx + w * tx + y * tz - z * ty,
+            vy + w * ty + z * tx - x * tz,
+            vz + w * tz + x * ty - y * tx,
+        ]
+    )
 
 
 def _smooth(u: np.ndarray) -> np.ndarray:

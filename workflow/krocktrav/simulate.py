@@ -70,8 +70,10 @@ def spawn_poses(
     """
     xmin, xmax, ymin, ymax = hm.bounds
     if xmax - xmin <= 2 * margin_m or ymax - ymin <= 2 * margin_m:
-        raise ValueError(f"map {hm.meta.get('spec', '')} of {hm.size_m} m is too small for an "
-                         f"edge margin of {margin_m} m")
+        raise ValueError(
+            f"map {hm.meta.get('spec', '')} of {hm.size_m} m is too small for an "
+            f"edge margin of {margin_m} m"
+        )
     if strategy == "random":
         x = rng.uniform(xmin + margin_m, xmax - margin_m, n)
         y = rng.uniform(ymin + margin_m, ymax - margin_m, n)
@@ -85,8 +87,10 @@ def spawn_poses(
         inside = hm.distance_to_edge(x_c, y_c) >= margin_m
         rows, cols = rows[inside], cols[inside]
         if len(rows) == 0:
-            raise ValueError(f"map {hm.meta.get('spec', '')}: no flat ground for spawn='flat' "
-                             f"(footprint {footprint_m} m, tolerance {flat_tolerance_m} m)")
+            raise ValueError(
+                f"map {hm.meta.get('spec', '')}: no flat ground for spawn='flat' "
+                f"(footprint {footprint_m} m, tolerance {flat_tolerance_m} m)"
+            )
         pick = rng.integers(0, len(rows), n)
         # Jitter within the chosen pixel so spawns are not on a grid.
         x = hm.origin[0] + (cols[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
@@ -101,8 +105,13 @@ def spawn_poses(
 
 def _code_version() -> str:
     try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True,
-                             text=True, cwd=Path(__file__).parent, timeout=5)
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).parent,
+            timeout=5,
+        )
         return f"{__version__}+{out.stdout.strip()}" if out.returncode == 0 else __version__
     except (OSError, subprocess.SubprocessError):
         return __version__
@@ -137,8 +146,14 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     krock = robot.Krock(client, rcfg["urdf"], rcfg["gait"])
     geometry = robot.body_geometry(rcfg["urdf"])
 
-    spawns = spawn_poses(rng, hm, sim["episodes_per_job"], sim["edge_margin_m"], sim["spawn"],
-                         footprint_m=geometry["length_m"])
+    spawns = spawn_poses(
+        rng,
+        hm,
+        sim["episodes_per_job"],
+        sim["edge_margin_m"],
+        sim["spawn"],
+        footprint_m=geometry["length_m"],
+    )
     dt = 1.0 / sim["pose_rate_hz"]
     n_steps = int(round(sim["episode_s"] * sim["pose_rate_hz"]))
     n_settle = int(round(sim["settle_s"] * sim["pose_rate_hz"]))
@@ -149,14 +164,21 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     episodes: list[Episode] = []
     with atomic_path(out_mcap) as tmp:
         ctx = foxglove.Context()
-        writer = foxglove.open_mcap(str(tmp), allow_overwrite=True, context=ctx,
-                                    # One compression thread: same bytes every time.
-                                    writer_options=MCAPWriteOptions(compression_threads=0))
+        writer = foxglove.open_mcap(
+            str(tmp),
+            allow_overwrite=True,
+            context=ctx,
+            # One compression thread: same bytes every time.
+            writer_options=MCAPWriteOptions(compression_threads=0),
+        )
         pose_ch = PoseInFrameChannel(POSE_TOPIC, context=ctx)
         joint_ch = foxglove.Channel(
             JOINT_TOPIC,
-            schema=foxglove.Schema(name="krocktrav.JointState", encoding="jsonschema",
-                                   data=json.dumps(JOINT_SCHEMA).encode()),
+            schema=foxglove.Schema(
+                name="krocktrav.JointState",
+                encoding="jsonschema",
+                data=json.dumps(JOINT_SCHEMA).encode(),
+            ),
             message_encoding="json",
             context=ctx,
         )
@@ -174,15 +196,20 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                     PoseInFrame(
                         timestamp=Timestamp(sec=t_ns // 1_000_000_000, nsec=t_ns % 1_000_000_000),
                         frame_id="world",
-                        pose=Pose(position=Vector3(x=pos[0], y=pos[1], z=pos[2]),
-                                  orientation=Quaternion(x=quat[0], y=quat[1], z=quat[2],
-                                                         w=quat[3])),
+                        pose=Pose(
+                            position=Vector3(x=pos[0], y=pos[1], z=pos[2]),
+                            orientation=Quaternion(x=quat[0], y=quat[1], z=quat[2], w=quat[3]),
+                        ),
                     ),
                     log_time=t_ns,
                 )
                 jn, jp, jv = krock.joint_state()
-                msg = {"episode": ep, "t": k * dt, "position": [round(float(v), 6) for v in jp],
-                       "velocity": [round(float(v), 5) for v in jv]}
+                msg = {
+                    "episode": ep,
+                    "t": k * dt,
+                    "position": [round(float(v), 6) for v in jp],
+                    "velocity": [round(float(v), 5) for v in jv],
+                }
                 if names is None:
                     names = list(jn)
                 joint_ch.log(json.dumps(msg, separators=(",", ":")).encode(), log_time=t_ns)
@@ -199,12 +226,29 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
         def meta(name: str, obj) -> None:
             writer.write_metadata(name, {"json": json.dumps(obj, sort_keys=True)})
 
-        meta("job", {"map": map_name, "seed": seed, "heightmap": hm.describe(),
-                     "code_version": _code_version(), "pose_rate_hz": sim["pose_rate_hz"],
-                     "episode_s": sim["episode_s"], "settle_s": sim["settle_s"],
-                     "spawn": sim["spawn"], "drop_height_m": sim["drop_height_m"]})
-        meta("robot", {"urdf": rcfg["urdf"], "gait": rcfg["gait"], "geometry": geometry,
-                       "joint_names": names})
+        meta(
+            "job",
+            {
+                "map": map_name,
+                "seed": seed,
+                "heightmap": hm.describe(),
+                "code_version": _code_version(),
+                "pose_rate_hz": sim["pose_rate_hz"],
+                "episode_s": sim["episode_s"],
+                "settle_s": sim["settle_s"],
+                "spawn": sim["spawn"],
+                "drop_height_m": sim["drop_height_m"],
+            },
+        )
+        meta(
+            "robot",
+            {
+                "urdf": rcfg["urdf"],
+                "gait": rcfg["gait"],
+                "geometry": geometry,
+                "joint_names": names,
+            },
+        )
         meta("physics", physics)
         meta("episodes", [asdict(e) for e in episodes])
         writer.close()

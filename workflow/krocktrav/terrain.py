@@ -174,14 +174,17 @@ def _noise(rng: np.random.Generator, shape: tuple[int, int], period_px: float) -
     oy, ox = rng.uniform(0.0, 1.0, size=2)
     mx = (1.0 + ox + np.arange(nx, dtype=np.float64) / period_px).astype(np.float32)
     my = (1.0 + oy + np.arange(ny, dtype=np.float64) / period_px).astype(np.float32)
-    n = cv2.remap(coarse, np.broadcast_to(mx[None, :], shape).copy(),
-                  np.broadcast_to(my[:, None], shape).copy(), cv2.INTER_CUBIC,
-                  borderMode=cv2.BORDER_REFLECT)
+    n = cv2.remap(
+        coarse,
+        np.broadcast_to(mx[None, :], shape).copy(),
+        np.broadcast_to(my[:, None], shape).copy(),
+        cv2.INTER_CUBIC,
+        borderMode=cv2.BORDER_REFLECT,
+    )
     return n / max(float(np.abs(n).max()), 1e-6)
 
 
-def _noise_ramped(ctx: _Ctx, purpose: str, period: Any, axis: str,
-                  octaves: int = 1) -> np.ndarray:
+def _noise_ramped(ctx: _Ctx, purpose: str, period: Any, axis: str, octaves: int = 1) -> np.ndarray:
     """Noise whose feature size is `period` metres, or ramps from lo to hi along `axis`.
 
     A ramped period is a blend of the two end scales, renormalised so the amplitude stays
@@ -200,7 +203,7 @@ def _noise_ramped(ctx: _Ctx, purpose: str, period: Any, axis: str,
         n = fractal(lo, "lo")
     else:
         t = ctx.t(axis)
-        n = ((1 - t) * fractal(lo, "lo") + t * fractal(hi, "hi")) / np.sqrt((1 - t)**2 + t**2)
+        n = ((1 - t) * fractal(lo, "lo") + t * fractal(hi, "hi")) / np.sqrt((1 - t) ** 2 + t**2)
     return n / max(float(np.abs(n).max()), 1e-6)
 
 
@@ -323,84 +326,151 @@ _RAMP_X = "ramps along x when given as [lo, hi]"
 _RAMP_Y = "ramps along y when given as [lo, hi]"
 
 FAMILIES: dict[str, Family] = {
-    "flat": Family(_flat, {
-        "height_m": Param(0.0, "number", "constant height (m)"),
-    }, "Flat ground (the calibration map)."),
-    "bumps": Family(_bumps, {
-        "height_m": Param([0.02, 0.2], "nonneg", f"peak height of the noise (m); {_RAMP_X}", "x"),
-        "period_m": Param([0.5, 1.0], "positive", f"feature size (m); {_RAMP_Y}", "y"),
-        "octaves": Param(1, "int", "noise octaves (each half the size and amplitude)"),
-        "positive": Param(False, "bool", "keep only the positive part: bumps on flat ground"),
-    }, "Smooth hills k*n at one scale (or a blend of two scales along y)."),
-    "holes": Family(_holes, {
-        "depth_m": Param([0.05, 0.3], "nonneg", f"hole depth (m); {_RAMP_X}", "x"),
-        "fill": Param([0.05, 0.35], "fraction", f"fraction of ground that is hole; {_RAMP_Y}", "y"),
-        "period_m": Param(0.6, "positive", "hole size scale (m)", "y"),
-    }, "Flat ground with steep-walled holes."),
-    "steps": Family(_steps, {
-        "step_m": Param([0.02, 0.2], "nonneg", f"height of each step (m); {_RAMP_X}", "x"),
-        "period_m": Param([1.0, 3.0], "positive", f"terrace size (m); {_RAMP_Y}", "y"),
-        "levels": Param(4, "int", "number of step edges (1 = one step along n = 0)"),
-    }, "Terraces: the noise quantised into equal-area levels."),
-    "rails": Family(_rails, {
-        "depth_m": Param([0.02, 0.15], "nonneg", f"groove depth (m); {_RAMP_X}", "x"),
-        "width_m": Param([0.02, 0.2], "positive", f"groove width (m); {_RAMP_Y}", "y"),
-        "spacing_m": Param(1.0, "positive", "noise period setting the groove spacing (m)", "y"),
-    }, "Narrow grooves along the zero lines of the noise."),
-    "bars": Family(_bars, {
-        "height_m": Param([0.03, 0.30], "nonneg", f"bar height (m); {_RAMP_X}", "x"),
-        "width_m": Param([0.02, 0.30], "positive", f"bar width (m); {_RAMP_Y}", "y"),
-        "spacing_m": Param(1.0, "positive", "noise period setting the bar spacing (m)", "y"),
-    }, "Raised bars (low walls) along the zero lines, from a distance transform."),
-    "walls": Family(_walls, {
-        "height_m": Param([0.2, 0.6], "nonneg", f"wall height (m); {_RAMP_X}", "x"),
-        "thickness_m": Param(0.1, "positive", "wall thickness (m)"),
-        "spacing_m": Param(2.0, "positive", "noise period setting the wall spacing (m)", "y"),
-        "gap_fraction": Param([0.6, 0.1], "fraction",
-                              f"fraction of wall length left open; {_RAMP_Y}", "y"),
-        "gap_period_m": Param(1.0, "positive", "size of the openings (m)", "y"),
-    }, "Tall walls with openings, along the zero lines of a coarse noise."),
-    "slope": Family(_slope, {
-        "height_m": Param([0.2, 1.0], "nonneg", f"hill amplitude (m); {_RAMP_X}", "x"),
-        "period_m": Param(5.0, "positive", f"hill size (m); {_RAMP_Y}", "y"),
-        "rocks_m": Param([0.0, 0.05], "nonneg", f"rock height (m); {_RAMP_Y}", "y"),
-        "rock_feature_m": Param(0.1, "positive", "rock size (m)", "y"),
-    }, "Long slopes (large smooth hills) with rocks."),
-    "ramps": Family(_ramps, {
-        "angle_deg": Param([5.0, 30.0], "nonneg", f"ramp angle (deg); {_RAMP_Y}", "y"),
-        "rise_m": Param(0.4, "nonneg", "height of the plateaus above the valleys (m)"),
-        "period_m": Param(4.0, "positive", "distance between valley lines (m)"),
-        "plateau_m": Param(0.5, "nonneg", "width of the valley floor (m)"),
-        "direction_deg": Param(0.0, "number", "direction the ramps climb, from +x (deg)"),
-        "rocks_m": Param([0.0, 0.04], "nonneg", f"rock height (m); {_RAMP_X}", "x"),
-        "rock_feature_m": Param(0.1, "positive", "rock size (m)", "x"),
-    }, "Ramps up to plateaus and back down, with rocks."),
-    "rocks": Family(_rock_texture, {
-        "height_m": Param([0.0, 0.08], "nonneg", f"rock height (m); {_RAMP_X}", "x"),
-        "feature_m": Param(0.1, "positive", f"rock size (m); {_RAMP_Y}", "y"),
-        "base": Param(None, "base", "map the rocks are laid over: a spec path relative to "
-                                    "this file, or an inline {family, params[, seed]}"),
-    }, "Rock texture, alone or laid over another map."),
-    "import": Family(_import, {
-        "file": Param(REQUIRED, "str", "heightmap file relative to this spec (.png 8/16-bit, "
-                                       ".npy, .npz, .tif/.tiff), or matplotlib:<sample data>"),
-        "key": Param("", "str", "array name inside a .npz (default: 'elevation' or the only one)"),
-        "height_scale_m": Param(None, "positive", "PNG only: metres at the full-scale value "
-                                                  "(255 or 65535)"),
-        "file_resolution_m": Param(None, "res", "pixel size of the file in metres, number or "
-                                                "[dx, dy]; required unless the file says it"),
-        "horizontal_scale": Param(1.0, "positive", "factor from file metres to robot metres"),
-        "vertical_scale": Param(1.0, "positive", "factor applied to the heights"),
-        "subtract_min": Param(False, "bool", "shift heights so the lowest is 0"),
-        "offset_m": Param(0.0, "number", "added to the heights after scaling (m)"),
-        "row0": Param("auto", "choice", "edge that row 0 of the file holds: north (images, "
-                                        "GeoTIFF, .npz) or south (.npy, our own convention)",
-                      choices=("auto", "north", "south")),
-    }, "A user heightmap or DEM, resampled to resolution_m."),
+    "flat": Family(
+        _flat,
+        {
+            "height_m": Param(0.0, "number", "constant height (m)"),
+        },
+        "Flat ground (the calibration map).",
+    ),
+    "bumps": Family(
+        _bumps,
+        {
+            "height_m": Param(
+                [0.02, 0.2], "nonneg", f"peak height of the noise (m); {_RAMP_X}", "x"
+            ),
+            "period_m": Param([0.5, 1.0], "positive", f"feature size (m); {_RAMP_Y}", "y"),
+            "octaves": Param(1, "int", "noise octaves (each half the size and amplitude)"),
+            "positive": Param(False, "bool", "keep only the positive part: bumps on flat ground"),
+        },
+        "Smooth hills k*n at one scale (or a blend of two scales along y).",
+    ),
+    "holes": Family(
+        _holes,
+        {
+            "depth_m": Param([0.05, 0.3], "nonneg", f"hole depth (m); {_RAMP_X}", "x"),
+            "fill": Param(
+                [0.05, 0.35], "fraction", f"fraction of ground that is hole; {_RAMP_Y}", "y"
+            ),
+            "period_m": Param(0.6, "positive", "hole size scale (m)", "y"),
+        },
+        "Flat ground with steep-walled holes.",
+    ),
+    "steps": Family(
+        _steps,
+        {
+            "step_m": Param([0.02, 0.2], "nonneg", f"height of each step (m); {_RAMP_X}", "x"),
+            "period_m": Param([1.0, 3.0], "positive", f"terrace size (m); {_RAMP_Y}", "y"),
+            "levels": Param(4, "int", "number of step edges (1 = one step along n = 0)"),
+        },
+        "Terraces: the noise quantised into equal-area levels.",
+    ),
+    "rails": Family(
+        _rails,
+        {
+            "depth_m": Param([0.02, 0.15], "nonneg", f"groove depth (m); {_RAMP_X}", "x"),
+            "width_m": Param([0.02, 0.2], "positive", f"groove width (m); {_RAMP_Y}", "y"),
+            "spacing_m": Param(1.0, "positive", "noise period setting the groove spacing (m)", "y"),
+        },
+        "Narrow grooves along the zero lines of the noise.",
+    ),
+    "bars": Family(
+        _bars,
+        {
+            "height_m": Param([0.03, 0.30], "nonneg", f"bar height (m); {_RAMP_X}", "x"),
+            "width_m": Param([0.02, 0.30], "positive", f"bar width (m); {_RAMP_Y}", "y"),
+            "spacing_m": Param(1.0, "positive", "noise period setting the bar spacing (m)", "y"),
+        },
+        "Raised bars (low walls) along the zero lines, from a distance transform.",
+    ),
+    "walls": Family(
+        _walls,
+        {
+            "height_m": Param([0.2, 0.6], "nonneg", f"wall height (m); {_RAMP_X}", "x"),
+            "thickness_m": Param(0.1, "positive", "wall thickness (m)"),
+            "spacing_m": Param(2.0, "positive", "noise period setting the wall spacing (m)", "y"),
+            "gap_fraction": Param(
+                [0.6, 0.1], "fraction", f"fraction of wall length left open; {_RAMP_Y}", "y"
+            ),
+            "gap_period_m": Param(1.0, "positive", "size of the openings (m)", "y"),
+        },
+        "Tall walls with openings, along the zero lines of a coarse noise.",
+    ),
+    "slope": Family(
+        _slope,
+        {
+            "height_m": Param([0.2, 1.0], "nonneg", f"hill amplitude (m); {_RAMP_X}", "x"),
+            "period_m": Param(5.0, "positive", f"hill size (m); {_RAMP_Y}", "y"),
+            "rocks_m": Param([0.0, 0.05], "nonneg", f"rock height (m); {_RAMP_Y}", "y"),
+            "rock_feature_m": Param(0.1, "positive", "rock size (m)", "y"),
+        },
+        "Long slopes (large smooth hills) with rocks.",
+    ),
+    "ramps": Family(
+        _ramps,
+        {
+            "angle_deg": Param([5.0, 30.0], "nonneg", f"ramp angle (deg); {_RAMP_Y}", "y"),
+            "rise_m": Param(0.4, "nonneg", "height of the plateaus above the valleys (m)"),
+            "period_m": Param(4.0, "positive", "distance between valley lines (m)"),
+            "plateau_m": Param(0.5, "nonneg", "width of the valley floor (m)"),
+            "direction_deg": Param(0.0, "number", "direction the ramps climb, from +x (deg)"),
+            "rocks_m": Param([0.0, 0.04], "nonneg", f"rock height (m); {_RAMP_X}", "x"),
+            "rock_feature_m": Param(0.1, "positive", "rock size (m)", "x"),
+        },
+        "Ramps up to plateaus and back down, with rocks.",
+    ),
+    "rocks": Family(
+        _rock_texture,
+        {
+            "height_m": Param([0.0, 0.08], "nonneg", f"rock height (m); {_RAMP_X}", "x"),
+            "feature_m": Param(0.1, "positive", f"rock size (m); {_RAMP_Y}", "y"),
+            "base": Param(
+                None,
+                "base",
+                "map the rocks are laid over: a spec path relative to "
+                "this file, or an inline {family, params[, seed]}",
+            ),
+        },
+        "Rock texture, alone or laid over another map.",
+    ),
+    "import": Family(
+        _import,
+        {
+            "file": Param(
+                REQUIRED,
+                "str",
+                "heightmap file relative to this spec (.png 8/16-bit, "
+                ".npy, .npz, .tif/.tiff), or matplotlib:<sample data>",
+            ),
+            "key": Param(
+                "", "str", "array name inside a .npz (default: 'elevation' or the only one)"
+            ),
+            "height_scale_m": Param(
+                None, "positive", "PNG only: metres at the full-scale value (255 or 65535)"
+            ),
+            "file_resolution_m": Param(
+                None,
+                "res",
+                "pixel size of the file in metres, number or "
+                "[dx, dy]; required unless the file says it",
+            ),
+            "horizontal_scale": Param(1.0, "positive", "factor from file metres to robot metres"),
+            "vertical_scale": Param(1.0, "positive", "factor applied to the heights"),
+            "subtract_min": Param(False, "bool", "shift heights so the lowest is 0"),
+            "offset_m": Param(0.0, "number", "added to the heights after scaling (m)"),
+            "row0": Param(
+                "auto",
+                "choice",
+                "edge that row 0 of the file holds: north (images, "
+                "GeoTIFF, .npz) or south (.npy, our own convention)",
+                choices=("auto", "north", "south"),
+            ),
+        },
+        "A user heightmap or DEM, resampled to resolution_m.",
+    ),
 }
 
-_TOP_FIELDS = {"family", "seed", "size_m", "resolution_m", "params", "height_scales",
-               "description"}
+_TOP_FIELDS = {"family", "seed", "size_m", "resolution_m", "params", "height_scales", "description"}
 _IMPORT_SUFFIXES = (".png", ".npy", ".npz", ".tif", ".tiff")
 
 
@@ -418,20 +488,23 @@ def _resolve_file(spec_path: Path, name: str) -> Path:
     return p if p.is_absolute() else spec_path.parent / p
 
 
-def _validate(spec: Any, spec_path: Path, prefix: str = "", stack: tuple[Path, ...] = ()
-              ) -> dict[str, Any]:
+def _validate(
+    spec: Any, spec_path: Path, prefix: str = "", stack: tuple[Path, ...] = ()
+) -> dict[str, Any]:
     if not isinstance(spec, dict):
         raise SpecError(f"{spec_path}: expected a mapping of fields, got {type(spec).__name__}")
     for key in spec:
         if key not in _TOP_FIELDS:
-            raise _err(spec_path, prefix + str(key),
-                       f"unknown field; a spec has {sorted(_TOP_FIELDS)}")
+            raise _err(
+                spec_path, prefix + str(key), f"unknown field; a spec has {sorted(_TOP_FIELDS)}"
+            )
     family = spec.get("family")
     if family is None:
         raise _err(spec_path, prefix + "family", "missing")
     if family not in FAMILIES:
-        raise _err(spec_path, prefix + "family",
-                   f"is '{family}', expected one of {sorted(FAMILIES)}")
+        raise _err(
+            spec_path, prefix + "family", f"is '{family}', expected one of {sorted(FAMILIES)}"
+        )
     out: dict[str, Any] = {"family": family, "description": spec.get("description", "")}
 
     seed = spec.get("seed")
@@ -453,19 +526,26 @@ def _validate(spec: Any, spec_path: Path, prefix: str = "", stack: tuple[Path, .
         px = [s / res for s in size]
         for s, n in zip(size, px, strict=True):
             if abs(n - round(n)) > 1e-6 * max(1.0, n):
-                raise _err(spec_path, prefix + "resolution_m",
-                           f"{res} m/px does not divide size {s} m into whole pixels ({n:.3f})")
+                raise _err(
+                    spec_path,
+                    prefix + "resolution_m",
+                    f"{res} m/px does not divide size {s} m into whole pixels ({n:.3f})",
+                )
         samples = (round(px[0]) + 1) * (round(px[1]) + 1)
         if samples > MAX_GENERATED_SAMPLES:
-            raise _err(spec_path, prefix + "size_m",
-                       f"{samples} samples is over the generator's limit {MAX_GENERATED_SAMPLES}")
+            raise _err(
+                spec_path,
+                prefix + "size_m",
+                f"{samples} samples is over the generator's limit {MAX_GENERATED_SAMPLES}",
+            )
     out["size_m"] = size
 
     scales = spec.get("height_scales", [1.0])
     if not isinstance(scales, list) or not scales:
         raise _err(spec_path, prefix + "height_scales", f"expected a list, got {scales!r}")
-    out["height_scales"] = [_check_scalar(s, "positive", spec_path, prefix + "height_scales")
-                            for s in scales]
+    out["height_scales"] = [
+        _check_scalar(s, "positive", spec_path, prefix + "height_scales") for s in scales
+    ]
     if len(set(out["height_scales"])) != len(scales):
         raise _err(spec_path, prefix + "height_scales", f"repeats a value: {scales}")
 
@@ -475,8 +555,11 @@ def _validate(spec: Any, spec_path: Path, prefix: str = "", stack: tuple[Path, .
     decl = FAMILIES[family].params
     for key in params:
         if key not in decl:
-            raise _err(spec_path, f"{prefix}params.{key}",
-                       f"unknown parameter of family '{family}'; it has {sorted(decl)}")
+            raise _err(
+                spec_path,
+                f"{prefix}params.{key}",
+                f"unknown parameter of family '{family}'; it has {sorted(decl)}",
+            )
     checked: dict[str, Any] = {}
     for key, p in decl.items():
         fld = f"{prefix}params.{key}"
@@ -499,20 +582,30 @@ def _check_import(spec: dict[str, Any], spec_path: Path, prefix: str) -> None:
     p = spec["params"]
     path = _resolve_file(spec_path, p["file"])
     if path.suffix.lower() not in _IMPORT_SUFFIXES:
-        raise _err(spec_path, prefix + "params.file",
-                   f"'{p['file']}' has an unsupported type; use one of {list(_IMPORT_SUFFIXES)}")
+        raise _err(
+            spec_path,
+            prefix + "params.file",
+            f"'{p['file']}' has an unsupported type; use one of {list(_IMPORT_SUFFIXES)}",
+        )
     if not path.is_file():
         raise _err(spec_path, prefix + "params.file", f"file {path} does not exist")
     if path.suffix.lower() == ".png" and p["height_scale_m"] is None:
-        raise _err(spec_path, prefix + "params.height_scale_m",
-                   "required for PNG files (metres at the full-scale pixel value)")
+        raise _err(
+            spec_path,
+            prefix + "params.height_scale_m",
+            "required for PNG files (metres at the full-scale pixel value)",
+        )
     if path.suffix.lower() != ".png" and p["height_scale_m"] is not None:
-        raise _err(spec_path, prefix + "params.height_scale_m",
-                   "applies to PNG files only; use vertical_scale")
+        raise _err(
+            spec_path,
+            prefix + "params.height_scale_m",
+            "applies to PNG files only; use vertical_scale",
+        )
 
 
-def _check_base(base: Any, parent: dict[str, Any], spec_path: Path, prefix: str,
-                stack: tuple[Path, ...]) -> dict[str, Any]:
+def _check_base(
+    base: Any, parent: dict[str, Any], spec_path: Path, prefix: str, stack: tuple[Path, ...]
+) -> dict[str, Any]:
     fld = prefix + "params.base"
     if isinstance(base, str):
         base_path = _resolve_file(spec_path, base)
@@ -525,16 +618,27 @@ def _check_base(base: Any, parent: dict[str, Any], spec_path: Path, prefix: str,
         if b["height_scales"] != [1.0]:
             raise _err(spec_path, fld, f"base spec {base_path} lists several height_scales")
     elif isinstance(base, dict):
-        inline = {"seed": parent["seed"] + 1, **base,
-                  "size_m": parent["size_m"], "resolution_m": parent["resolution_m"]}
+        inline = {
+            "seed": parent["seed"] + 1,
+            **base,
+            "size_m": parent["size_m"],
+            "resolution_m": parent["resolution_m"],
+        }
         b = _validate(inline, spec_path, fld + ".", stack)
         b["_path"] = spec_path
     else:
         raise _err(spec_path, fld, f"expected a spec path or an inline spec, got {base!r}")
-    if b["family"] == "import" or b["size_m"] != parent["size_m"] or (
-            b["resolution_m"] != parent["resolution_m"]):
-        raise _err(spec_path, fld, "the base map must be procedural with the same size_m and "
-                                   f"resolution_m ({parent['size_m']} m, {parent['resolution_m']})")
+    if (
+        b["family"] == "import"
+        or b["size_m"] != parent["size_m"]
+        or (b["resolution_m"] != parent["resolution_m"])
+    ):
+        raise _err(
+            spec_path,
+            fld,
+            "the base map must be procedural with the same size_m and "
+            f"resolution_m ({parent['size_m']} m, {parent['resolution_m']})",
+        )
     return b
 
 
@@ -562,8 +666,9 @@ def catalog(maps_dir: str | os.PathLike) -> dict[str, MapEntry]:
         for scale in scales:
             name = spec_path.stem if len(scales) == 1 else f"{spec_path.stem}_x{scale:g}"
             if name in entries:
-                raise SpecError(f"{spec_path}: map name '{name}' already defined by "
-                                f"{entries[name].spec_path}")
+                raise SpecError(
+                    f"{spec_path}: map name '{name}' already defined by {entries[name].spec_path}"
+                )
             entries[name] = MapEntry(name, spec_path, float(scale))
     return entries
 
@@ -624,9 +729,13 @@ def generate(spec_path: str | os.PathLike, height_scale: float = 1.0) -> Heightm
         bad = int((~np.isfinite(heights)).sum())
         fld = "params.file" if spec["family"] == "import" else "params"
         raise _err(spec_path, fld, f"gives {bad} NaN or infinite heights")
-    meta = {"spec": str(spec_path), "family": spec["family"], "seed": spec["seed"],
-            "height_scale": float(height_scale),
-            "params": {k: v for k, v in spec["params"].items() if k != "base"}}
+    meta = {
+        "spec": str(spec_path),
+        "family": spec["family"],
+        "seed": spec["seed"],
+        "height_scale": float(height_scale),
+        "params": {k: v for k, v in spec["params"].items() if k != "base"},
+    }
     if spec["family"] == "import":
         meta.update(spec.get("_import_meta", {}))
     if spec["description"]:
@@ -637,8 +746,9 @@ def generate(spec_path: str | os.PathLike, height_scale: float = 1.0) -> Heightm
 # --------------------------------------------------------------------------- imports
 
 
-def _read_file(path: Path, p: dict[str, Any], spec_path: Path
-               ) -> tuple[np.ndarray, list[float] | None, str]:
+def _read_file(
+    path: Path, p: dict[str, Any], spec_path: Path
+) -> tuple[np.ndarray, list[float] | None, str]:
     """Raw heights in file units, the resolution the file states (if any), and row 0's edge."""
     fld = "params.file"
     suffix = path.suffix.lower()
@@ -668,11 +778,13 @@ def _read_file(path: Path, p: dict[str, Any], spec_path: Path
         return arr, stated, "south"
     if suffix == ".npz":
         with np.load(path, allow_pickle=False) as z:
-            key = p["key"] or ("elevation" if "elevation" in z.files else
-                               (z.files[0] if len(z.files) == 1 else ""))
+            key = p["key"] or (
+                "elevation" if "elevation" in z.files else (z.files[0] if len(z.files) == 1 else "")
+            )
             if key not in z.files:
-                raise _err(spec_path, "params.key",
-                           f"'{p['key']}' is not in {path}; it holds {z.files}")
+                raise _err(
+                    spec_path, "params.key", f"'{p['key']}' is not in {path}; it holds {z.files}"
+                )
             return z[key], None, "north"
     # GeoTIFF (or a plain TIFF)
     import tifffile
@@ -684,7 +796,8 @@ def _read_file(path: Path, p: dict[str, Any], spec_path: Path
         scale = geo.get("ModelPixelScale")
         model = int(geo.get("GTModelTypeGeoKey", 1))
         unit = {9001: 1.0, 9002: 0.3048, 9003: 1200 / 3937}.get(
-            int(geo.get("ProjLinearUnitsGeoKey", 9001)))
+            int(geo.get("ProjLinearUnitsGeoKey", 9001))
+        )
         if scale is not None and model == 1 and unit is not None:  # projected, metric
             stated = [float(scale[0]) * unit, float(scale[1]) * unit]
         nodata = tif.pages[0].tags.get(42113)  # GDAL_NODATA
@@ -708,20 +821,29 @@ def _import_heights(ctx: _Ctx) -> np.ndarray:
         raise _err(spec_path, "params.file", f"cannot read {path}: {e}") from e
     raw = np.asarray(raw)
     if raw.ndim != 2 or min(raw.shape) < 2 or not np.issubdtype(raw.dtype, np.number):
-        raise _err(spec_path, "params.file",
-                   f"{path} holds a {raw.dtype} array of shape {raw.shape}; expected 2-D heights")
+        raise _err(
+            spec_path,
+            "params.file",
+            f"{path} holds a {raw.dtype} array of shape {raw.shape}; expected 2-D heights",
+        )
     bad = int((~np.isfinite(raw)).sum()) if np.issubdtype(raw.dtype, np.floating) else 0
     if bad:
         raise _err(spec_path, "params.file", f"{path} has {bad} NaN, infinite or no-data heights")
 
     given = p["file_resolution_m"]
     if stated is not None and given is not None and not np.allclose(stated, given, rtol=1e-6):
-        raise _err(spec_path, "params.file_resolution_m",
-                   f"{given} m/px does not match the file {path}, which states {stated} m/px")
+        raise _err(
+            spec_path,
+            "params.file_resolution_m",
+            f"{given} m/px does not match the file {path}, which states {stated} m/px",
+        )
     native = given if given is not None else stated
     if native is None:
-        raise _err(spec_path, "params.file_resolution_m",
-                   f"missing: {path.name} does not state its pixel size")
+        raise _err(
+            spec_path,
+            "params.file_resolution_m",
+            f"missing: {path.name} does not state its pixel size",
+        )
     dx, dy = (v * p["horizontal_scale"] for v in native)
 
     if (p["row0"] if p["row0"] != "auto" else row0) == "north":
@@ -737,8 +859,11 @@ def _import_heights(ctx: _Ctx) -> np.ndarray:
     if min(nx, ny) < 2:
         raise _err(spec_path, "resolution_m", f"{res} m/px leaves fewer than 2 samples")
     if nx * ny > MAX_GENERATED_SAMPLES:
-        raise _err(spec_path, "resolution_m", f"{nx}x{ny} samples is over the generator's "
-                                              f"limit {MAX_GENERATED_SAMPLES}")
+        raise _err(
+            spec_path,
+            "resolution_m",
+            f"{nx}x{ny} samples is over the generator's limit {MAX_GENERATED_SAMPLES}",
+        )
     if (nx, ny) != (nx_f, ny_f) or not (np.isclose(dx, res) and np.isclose(dy, res)):
         mx = (np.arange(nx, dtype=np.float32) * np.float32(res / dx))[None, :].repeat(ny, 0)
         my = (np.arange(ny, dtype=np.float32) * np.float32(res / dy))[:, None].repeat(nx, 1)
@@ -754,14 +879,20 @@ def _import_heights(ctx: _Ctx) -> np.ndarray:
     h = h + p["offset_m"]
     size = [(nx - 1) * res, (ny - 1) * res]
     if spec["size_m"] is not None and not np.allclose(spec["size_m"], size, atol=res / 2):
-        raise _err(spec_path, "size_m",
-                   f"{spec['size_m']} m does not match the file: {nx_f}x{ny_f} px at "
-                   f"{[dx, dy]} m/px (params.file_resolution_m x horizontal_scale) "
-                   f"give {size[0]:g} x {size[1]:g} m")
-    spec["_import_meta"] = {"source_file": str(path), "source_shape": [ny_f, nx_f],
-                            "source_resolution_m": list(native),
-                            "horizontal_scale": p["horizontal_scale"],
-                            "vertical_scale": p["vertical_scale"]}
+        raise _err(
+            spec_path,
+            "size_m",
+            f"{spec['size_m']} m does not match the file: {nx_f}x{ny_f} px at "
+            f"{[dx, dy]} m/px (params.file_resolution_m x horizontal_scale) "
+            f"give {size[0]:g} x {size[1]:g} m",
+        )
+    spec["_import_meta"] = {
+        "source_file": str(path),
+        "source_shape": [ny_f, nx_f],
+        "source_resolution_m": list(native),
+        "horizontal_scale": p["horizontal_scale"],
+        "vertical_scale": p["vertical_scale"],
+    }
     return h.astype(np.float32)
 
 
@@ -782,8 +913,7 @@ def preview_image(hm: Heightmap) -> np.ndarray:
     """BGR hillshade tinted by height (low blue, high yellow), north up."""
     h = hm.heights
     span = float(h.max() - h.min())
-    norm = ((h - h.min()) / span * 255).astype(np.uint8) if span > 0 else np.zeros_like(
-        h, np.uint8)
+    norm = ((h - h.min()) / span * 255).astype(np.uint8) if span > 0 else np.zeros_like(h, np.uint8)
     tint = cv2.applyColorMap(norm[::-1], cv2.COLORMAP_VIRIDIS).astype(np.float32)
     shade = hillshade(hm).astype(np.float32)[..., None] / 255.0
     return np.clip(tint * (0.35 + 0.65 * shade), 0, 255).astype(np.uint8)
@@ -818,22 +948,37 @@ def contact_sheet(inputs: list[str], out: str, thumb_px: int = 220, columns: int
         hm = Heightmap.load(path, mmap=True)
         img = preview_image(hm)
         s = thumb_px / max(img.shape[:2])
-        img = cv2.resize(img, (max(1, round(img.shape[1] * s)), max(1, round(img.shape[0] * s))),
-                         interpolation=cv2.INTER_AREA)
+        img = cv2.resize(
+            img,
+            (max(1, round(img.shape[1] * s)), max(1, round(img.shape[0] * s))),
+            interpolation=cv2.INTER_AREA,
+        )
         tile = np.full((thumb_px + label_h, thumb_px, 3), 255, np.uint8)
-        tile[:img.shape[0], :img.shape[1]] = img
+        tile[: img.shape[0], : img.shape[1]] = img
         sx, sy = hm.size_m
-        lines = [Path(path).stem,
-                 f"{sx:.3g}x{sy:.3g} m  {hm.heights.min():.2f}..{hm.heights.max():.2f} m"]
+        lines = [
+            Path(path).stem,
+            f"{sx:.3g}x{sy:.3g} m  {hm.heights.min():.2f}..{hm.heights.max():.2f} m",
+        ]
         for k, text in enumerate(lines):
-            cv2.putText(tile, text, (2, thumb_px + 13 + 15 * k), cv2.FONT_HERSHEY_SIMPLEX,
-                        0.38, (0, 0, 0), 1, cv2.LINE_AA)
+            cv2.putText(
+                tile,
+                text,
+                (2, thumb_px + 13 + 15 * k),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.38,
+                (0, 0, 0),
+                1,
+                cv2.LINE_AA,
+            )
         tiles.append(tile)
     rows = -(-len(tiles) // columns)
     blank = np.full_like(tiles[0], 255)
     tiles += [blank] * (rows * columns - len(tiles))
     pad = 4
-    tiles = [cv2.copyMakeBorder(t, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=(255,) * 3)
-             for t in tiles]
-    sheet = np.vstack([np.hstack(tiles[r * columns:(r + 1) * columns]) for r in range(rows)])
+    tiles = [
+        cv2.copyMakeBorder(t, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=(255,) * 3)
+        for t in tiles
+    ]
+    sheet = np.vstack([np.hstack(tiles[r * columns : (r + 1) * columns]) for r in range(rows)])
     _write_png(out, sheet)

@@ -33,8 +33,12 @@ def init_study(cfg: dict, out_json: str) -> dict:
     exp_id = exp.experiment_id if exp else mlflow.create_experiment(name)
     with mlflow.start_run(experiment_id=exp_id, run_name="study") as run:
         mlflow.set_tag("krocktrav.role", "study")
-        mlflow.log_params({"maps.train": ",".join(cfg["maps"]["train"]),
-                           "maps.test": ",".join(cfg["maps"]["test"])})
+        mlflow.log_params(
+            {
+                "maps.train": ",".join(cfg["maps"]["train"]),
+                "maps.test": ",".join(cfg["maps"]["test"]),
+            }
+        )
     study = {"tracking_uri": uri, "experiment_id": exp_id, "study_run_id": run.info.run_id}
     write_json(out_json, study)
     return study

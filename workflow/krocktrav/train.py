@@ -22,20 +22,27 @@ def predict(model: nn.Module, patches: np.ndarray, batch: int = 512) -> np.ndarr
     out = []
     with torch.no_grad():
         for b in range(0, len(patches), batch):
-            out.append(torch.sigmoid(model(models.to_input(patches[b:b + batch]))).numpy())
+            out.append(torch.sigmoid(model(models.to_input(patches[b : b + batch]))).numpy())
     return np.concatenate(out) if out else np.zeros(0, np.float32)
 
 
-def fit(hp: dict, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray,
-        y_val: np.ndarray, log=lambda metrics, step: None) -> tuple[nn.Module, dict]:
+def fit(
+    hp: dict,
+    x_train: np.ndarray,
+    y_train: np.ndarray,
+    x_val: np.ndarray,
+    y_val: np.ndarray,
+    log=lambda metrics, step: None,
+) -> tuple[nn.Module, dict]:
     """Adam with a one-cycle schedule; returns the model at its best validation AUC."""
     torch.manual_seed(hp["seed"])
     rng = np.random.default_rng(hp["seed"])
     model = models.build(hp["model"], x_train.shape[-1]).to(memory_format=torch.channels_last)
     opt = torch.optim.Adam(model.parameters(), lr=hp["lr"], weight_decay=hp["weight_decay"])
     steps = max(1, int(np.ceil(len(x_train) / hp["batch_size"])))
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=hp["lr"],
-                                                total_steps=hp["epochs"] * steps)
+    sched = torch.optim.lr_scheduler.OneCycleLR(
+        opt, max_lr=hp["lr"], total_steps=hp["epochs"] * steps
+    )
     loss_fn = nn.BCEWithLogitsLoss()
     best = {"val_auc": -1.0}
     best_state = None
@@ -46,7 +53,7 @@ def fit(hp: dict, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray,
         flip = rng.random(len(x_train)) < 0.5
         total, t0 = 0.0, time.perf_counter()
         for b in range(steps):
-            idx = order[b * hp["batch_size"]:(b + 1) * hp["batch_size"]]
+            idx = order[b * hp["batch_size"] : (b + 1) * hp["batch_size"]]
             xb = x_train[idx]
             xb = np.where(flip[idx, None, None], xb[:, ::-1, :], xb)
             logits = model(models.to_input(np.ascontiguousarray(xb)))
@@ -58,13 +65,21 @@ def fit(hp: dict, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray,
             total += loss.item() * len(idx)
         probs = predict(model, x_val)
         m = metrics.summary(y_val, probs)
-        epoch_metrics = {"train_loss": total / len(x_train), "val_auc": m["auc"],
-                         "val_accuracy": m["accuracy"],
-                         "train_samples_per_s": len(x_train) / (time.perf_counter() - t0)}
+        epoch_metrics = {
+            "train_loss": total / len(x_train),
+            "val_auc": m["auc"],
+            "val_accuracy": m["accuracy"],
+            "train_samples_per_s": len(x_train) / (time.perf_counter() - t0),
+        }
         log(epoch_metrics, epoch)
         if m["auc"] > best["val_auc"] or best_state is None:
-            best = {"epoch": epoch, "val_auc": m["auc"], "val_accuracy": m["accuracy"],
-                    "val_precision": m["precision"], "val_recall": m["recall"]}
+            best = {
+                "epoch": epoch,
+                "val_auc": m["auc"],
+                "val_accuracy": m["accuracy"],
+                "val_precision": m["precision"],
+                "val_recall": m["recall"],
+            }
             best_state = copy.deepcopy(model.state_dict())
     model.load_state_dict(best_state)
     return model, best
@@ -73,8 +88,9 @@ def fit(hp: dict, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray,
 HYPERPARAMETERS = ("model", "epochs", "batch_size", "lr", "weight_decay", "seed")
 
 
-def run(hp: dict, point: int, threads: int, dataset_dir: str, study_json: str,
-        out_dir: str) -> dict:
+def run(
+    hp: dict, point: int, threads: int, dataset_dir: str, study_json: str, out_dir: str
+) -> dict:
     """Train sweep point `point` with hyperparameters `hp` (config.sweep_points gives them)."""
     import mlflow
 
@@ -89,22 +105,49 @@ def run(hp: dict, point: int, threads: int, dataset_dir: str, study_json: str,
     x_train, x_val = train_set.patches(), val_set.patches()
 
     study = open_study(study_json)
-    with mlflow.start_run(experiment_id=study["experiment_id"], run_name=f"p{point}",
-                          tags={"mlflow.parentRunId": study["study_run_id"],
-                                "krocktrav.role": "sweep-point"}) as run:
-        mlflow.log_params({**hp, "point": point, "train_samples": len(x_train),
-                           "val_samples": len(x_val), "patch_pixels": x_train.shape[-1]})
-        model, best = fit(hp, x_train, train_set.labels, x_val, val_set.labels,
-                          log=lambda m, step: mlflow.log_metrics(m, step=step))
+    with mlflow.start_run(
+        experiment_id=study["experiment_id"],
+        run_name=f"p{point}",
+        tags={"mlflow.parentRunId": study["study_run_id"], "krocktrav.role": "sweep-point"},
+    ) as run:
+        mlflow.log_params(
+            {
+                **hp,
+                "point": point,
+                "train_samples": len(x_train),
+                "val_samples": len(x_val),
+                "patch_pixels": x_train.shape[-1],
+            }
+        )
+        model, best = fit(
+            hp,
+            x_train,
+            train_set.labels,
+            x_val,
+            val_set.labels,
+            log=lambda m, step: mlflow.log_metrics(m, step=step),
+        )
         mlflow.log_metrics({f"best_{k}": v for k, v in best.items()})
         out = Path(out_dir)
         with atomic_path(out / "model.pt") as tmp:
-            torch.save({"model": hp["model"], "pixels": int(x_train.shape[-1]),
-                        "state_dict": model.state_dict(), "hyperparameters": hp}, tmp)
+            torch.save(
+                {
+                    "model": hp["model"],
+                    "pixels": int(x_train.shape[-1]),
+                    "state_dict": model.state_dict(),
+                    "hyperparameters": hp,
+                },
+                tmp,
+            )
         mlflow.log_artifact(str(out / "model.pt"))
-        result = {"point": point, "hyperparameters": hp, **best, "run_id": run.info.run_id,
-                  "model_path": str(out / "model.pt"),
-                  "parameters": models.parameters(model)}
+        result = {
+            "point": point,
+            "hyperparameters": hp,
+            **best,
+            "run_id": run.info.run_id,
+            "model_path": str(out / "model.pt"),
+            "parameters": models.parameters(model),
+        }
     write_json(out / "metrics.json", result)
     return result
 

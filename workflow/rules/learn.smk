@@ -88,3 +88,22 @@ rule evaluate:
         "{params.malloc} krocktrav evaluate --config {params.cfg} --selected {input.selected}"
         " --dataset {params.dataset} --test-map {wildcards.map} --study {input.study}"
         " --out {output} > {log} 2>&1"
+
+
+rule evaluation_summary:
+    input:
+        code=code("evaluate"),
+        evaluations=expand(f"{R}/evaluation/{{map}}.json", map=ROLES["test"]),
+        selected=f"{R}/models/selected.json",
+        study=f"{R}/mlflow/study.json",
+    output:
+        f"{R}/evaluation/summary.csv",
+    log:
+        f"{R}/logs/evaluation_summary.log",
+    group:
+        "post"
+    conda:
+        "../../envs/learning.yaml"
+    shell:
+        "krocktrav evaluation-summary --evaluations {input.evaluations}"
+        " --selected {input.selected} --study {input.study} --out {output} > {log} 2>&1"
