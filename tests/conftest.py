@@ -10,6 +10,23 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+# The pose columns docs/formats.md promises in logs/<map>/seed<seed>.parquet, in order.
+LOG_COLUMNS = [
+    "map",
+    "seed",
+    "episode",
+    "t",
+    "x",
+    "y",
+    "z",
+    "qx",
+    "qy",
+    "qz",
+    "qw",
+    "roll",
+    "pitch",
+    "yaw",
+]
 PROJECT_FILES = [
     "Snakefile",
     "config.yaml",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import LOG_COLUMNS, ROOT
 from krocktrav.config import validate
 from krocktrav.heightmap import Heightmap
 from krocktrav.logs import LogError, mcap_to_parquet, read_mcap
@@ -72,23 +72,7 @@ def test_parquet_typed_columns(job, tmp_path):
     import pandas as pd
 
     back = pd.read_parquet(tmp_path / "a.parquet")
-    assert list(back.columns[:16]) == [
-        "map",
-        "seed",
-        "episode",
-        "t",
-        "x",
-        "y",
-        "z",
-        "qx",
-        "qy",
-        "qz",
-        "qw",
-        "roll",
-        "pitch",
-        "yaw",
-        *back.columns[14:16],
-    ]
+    assert list(back.columns[: len(LOG_COLUMNS)]) == LOG_COLUMNS
     assert back["episode"].dtype == np.int32 and back["x"].dtype == np.float64
     joint_cols = [c for c in back.columns if c.startswith("q_")]
     assert joint_cols and back[joint_cols[0]].dtype == np.float32

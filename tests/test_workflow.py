@@ -11,25 +11,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import copy_project, snakemake
+from conftest import LOG_COLUMNS, copy_project, snakemake
 
 SMALL = "tests/configs/small.yaml"
-LOG_COLUMNS = {
-    "map",
-    "seed",
-    "episode",
-    "t",
-    "x",
-    "y",
-    "z",
-    "qx",
-    "qy",
-    "qz",
-    "qw",
-    "roll",
-    "pitch",
-    "yaw",
-}
 
 
 def test_mcap_reads_back(small_study):
@@ -57,7 +41,7 @@ def test_mcap_reads_back(small_study):
 
 def test_parquet_has_documented_columns(small_study):
     logs = pd.read_parquet(small_study / "results/small/logs/small_bumps/seed0.parquet")
-    assert LOG_COLUMNS <= set(logs.columns)
+    assert set(LOG_COLUMNS) <= set(logs.columns)
     assert any(c.startswith("q_") for c in logs.columns)
     assert logs["t"].dtype == np.float64 and logs["episode"].dtype == np.int32
     # Poses every 1/50 s of simulated time within each episode.
