@@ -9,9 +9,13 @@ configfile: "config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/terrain.smk"
 include: "workflow/rules/simulate.smk"
-include: "workflow/rules/logs.smk"
+include: "workflow/rules/poses.smk"
+include: "workflow/rules/advancement.smk"
+include: "workflow/rules/calibration.smk"
 include: "workflow/rules/patches.smk"
-include: "workflow/rules/learn.smk"
+include: "workflow/rules/dataset.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/evaluate.smk"
 
 
 rule all:
@@ -21,3 +25,4 @@ rule all:
         contact_sheet=f"{R}/terrain/contact_sheet.png",
         trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
         drops=f"{R}/advancement/drops_summary.csv",
+        card=f"{R}/dataset/card.json",

@@ -1,5 +1,5 @@
 # The full study (see README.md). Every key is documented in
-# workflow/schemas/config.schema.yaml; unknown keys stop the run.
+# workflow/krocktrav/schemas/config.schema.yaml; unknown keys stop the run.
 maps_dir: maps
 results: results
 maps:

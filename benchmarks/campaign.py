@@ -22,8 +22,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "workflow"))
 
 from krocktrav import config as kconfig  # noqa: E402
-from krocktrav import dataset, terrain  # noqa: E402
-from krocktrav.logs import read_mcap  # noqa: E402
+from krocktrav.data import dataset  # noqa: E402
+from krocktrav.data.poses import read_mcap  # noqa: E402
+from krocktrav.world import terrain  # noqa: E402
 
 
 def simulate(cfg: dict, name: str, seed: int, heights: Path, out: Path) -> tuple[float, float]:

@@ -26,8 +26,8 @@ from pathlib import Path  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from krocktrav.heightmap import Heightmap  # noqa: E402
-from krocktrav.patches import cut, cut_loop, geometry  # noqa: E402
+from krocktrav.data.patches import cut, cut_loop, geometry  # noqa: E402
+from krocktrav.world.heightmap import Heightmap  # noqa: E402
 
 TARGET = 20_000  # patches/s on one core (issue 6)
 CALIBRATION = Path("results/small/calibration.json")
@@ -67,7 +67,7 @@ def main() -> None:
     a = ap.parse_args()
     cv2.setNumThreads(1)
 
-    from krocktrav.robot import body_geometry
+    from krocktrav.sim.robot import body_geometry
 
     robot = body_geometry()
     if CALIBRATION.exists():

@@ -22,9 +22,9 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from krocktrav.heightfield import add_heightfield
-from krocktrav.heightmap import Heightmap
-from krocktrav.robot import Krock, configure_physics
+from krocktrav.sim.robot import Krock, configure_physics
+from krocktrav.world.heightfield import add_heightfield
+from krocktrav.world.heightmap import Heightmap
 
 RES = 0.02
 OBSTACLE_X = 1.0  # world x of the obstacle's near edge; the robot starts at x = 0

@@ -18,9 +18,9 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from krocktrav.heightfield import add_heightfield
-from krocktrav.heightmap import Heightmap
-from krocktrav.robot import PHYSICS_DT, Krock, configure_physics
+from krocktrav.sim.robot import PHYSICS_DT, Krock, configure_physics
+from krocktrav.world.heightfield import add_heightfield
+from krocktrav.world.heightmap import Heightmap
 
 
 def relief(seed: int = 0, n: int = 501, res: float = 0.02, amp: float = 0.03) -> Heightmap:

@@ -14,7 +14,7 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from krocktrav import terrain
+from krocktrav.world import preview, spec, terrain
 
 
 def _one(args: tuple[str, str, float, str]) -> tuple[str, float, tuple[int, int]]:
@@ -33,7 +33,7 @@ def main() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        cat = terrain.catalog(a.maps)
+        cat = spec.catalog(a.maps)
         t_cat = time.perf_counter() - t0
         jobs = [(n, str(e.spec_path), e.height_scale, out) for n, e in cat.items()]
         with ProcessPoolExecutor(a.jobs) as pool:
@@ -49,7 +49,7 @@ def main() -> None:
         print("slowest: " + ", ".join(f"{n} {dt:.2f} s" for n, dt, _ in slow))
         if a.sheet:
             t = time.perf_counter()
-            terrain.contact_sheet([f"{out}/{n}.npy" for n, *_ in results], f"{out}/sheet.png")
+            preview.contact_sheet([f"{out}/{n}.npy" for n, *_ in results], f"{out}/sheet.png")
             print(f"contact sheet: {time.perf_counter() - t:.2f} s")
 
 

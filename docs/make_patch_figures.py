@@ -22,9 +22,9 @@ import matplotlib.patches as mpatches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from krocktrav.heightmap import Heightmap  # noqa: E402
-from krocktrav.patches import cut, geometry  # noqa: E402
-from krocktrav.robot import body_geometry  # noqa: E402
+from krocktrav.data.patches import cut, geometry  # noqa: E402
+from krocktrav.sim.robot import body_geometry  # noqa: E402
+from krocktrav.world.heightmap import Heightmap  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 IMG = ROOT / "docs" / "img"

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from krocktrav.advancement import advancement, clean
+from krocktrav.data.advancement import advancement, clean
 
 CLEANING = {"drop_first_s": 1.0, "max_tilt_rad": 2.0, "edge_margin_m": 0.44}
 
@@ -98,8 +98,8 @@ def test_clean_counts_every_drop_by_reason():
 def test_drops_table_per_run(tmp_path):
     import json
 
-    from krocktrav.advancement import run, summarise_drops
-    from krocktrav.heightmap import Heightmap
+    from krocktrav.data.advancement import run, summarise_drops
+    from krocktrav.world.heightmap import Heightmap
 
     hm = tmp_path / "m.npy"
     Heightmap(np.zeros((201, 301), np.float32), 0.02, (0.0, 0.0)).save(hm)

@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from krocktrav.dataset import PatchSet, build, roles
-from krocktrav.heightmap import Heightmap
+from krocktrav.data.dataset import PatchSet, build, build_test_set, card, roles
+from krocktrav.data.patches import run
 from krocktrav.io import write_json, write_parquet
-from krocktrav.patches import run
+from krocktrav.world.heightmap import Heightmap
 
 ROBOT = {"length_m": 0.5, "head_offset_m": 0.14}
 CAL = {"window_s": 2.0, "mean_advancement_m": 0.66, "max_advancement_m": 0.75}
@@ -83,8 +83,20 @@ def _cfg(validation_by="runs", **maps):
     }
 
 
+def _build(cfg: dict, patch_dirs: list[str], out) -> dict:
+    """What the workflow runs: dataset (train/validation), test-set per test map, the card."""
+    by_name = {d.rsplit("/", 1)[1]: d for d in patch_dirs}
+    r = roles(list(by_name), cfg["maps"], cfg["dataset"]["validation_by"])
+    build(cfg, r["train"], r["validation"], [by_name[m] for m in r["train"] + r["validation"]], out)
+    splits = [f"{out}/train.parquet", f"{out}/validation.parquet"]
+    for m in r["test"]:
+        build_test_set(by_name[m], f"{out}/geometry.json", f"{out}/test_{m}.parquet")
+        splits.append(f"{out}/test_{m}.parquet")
+    return card(cfg, splits, patch_dirs, out)
+
+
 def test_split_by_runs_holds_out_whole_runs_and_tests_each_map_alone(patch_dirs, tmp_path):
-    card = build(_cfg(), patch_dirs, str(tmp_path))
+    c = _build(_cfg(), patch_dirs, str(tmp_path))
     train = pd.read_parquet(tmp_path / "train.parquet")
     val = pd.read_parquet(tmp_path / "validation.parquet")
     test = pd.read_parquet(tmp_path / "test_quarry.parquet")
@@ -94,28 +106,33 @@ def test_split_by_runs_holds_out_whole_runs_and_tests_each_map_alone(patch_dirs,
     assert not train_runs & val_runs and len(train_runs | val_runs) == 18
     assert len(val_runs) == round(0.25 * 18)  # an exact share of the runs
     assert set(test["map"]) == {"quarry"} and "quarry" not in set(train["map"]) | set(val["map"])
-    assert card["splits"]["validation"]["runs"] == len(val_runs)
-    assert card["maps"]["quarry"]["role"] == "test"
+    assert c["splits"]["validation"]["runs"] == len(val_runs)
+    assert c["maps"]["quarry"]["role"] == "test"
     n = sum(len(pd.read_parquet(f"{d}/samples.parquet")) for d in patch_dirs)
     assert len(train) + len(val) + len(test) == n
+    # Split tables name a map and an index, never a path.
+    assert not any(train[col].astype(str).str.contains("/").any() for col in train.columns)
 
 
 def test_patchset_gathers_the_indexed_patches_by_memory_map(patch_dirs, tmp_path):
-    build(_cfg(), patch_dirs, str(tmp_path))
-    ps = PatchSet(tmp_path / "validation.parquet")
+    _build(_cfg(), patch_dirs, str(tmp_path))
+    ps = PatchSet(tmp_path / "validation.parquet", patch_dirs)
     rows = np.array([len(ps) - 1, 0, 3])
     got = ps.patches(rows)
+    dirs = {d.rsplit("/", 1)[1]: d for d in patch_dirs}
     for j, r in enumerate(rows):
         s = ps.samples.iloc[r]
-        ref = np.load(f"{s['patch_dir']}/patches.npy")[s["index"]]
+        ref = np.load(f"{dirs[s['map']]}/patches.npy")[s["index"]]
         assert np.array_equal(got[j], ref)
     assert isinstance(next(iter(ps._arrays.values())), np.memmap)
     assert ps.labels.tolist() == ps.samples["label"].tolist()
+    with pytest.raises(ValueError, match="no patch folder given for maps"):
+        PatchSet(tmp_path / "validation.parquet", patch_dirs[:1])
 
 
 def test_split_by_maps(patch_dirs, tmp_path):
-    card = build(_cfg("maps", validation=["bumps_c"]), patch_dirs, str(tmp_path))
-    assert card["roles"] == {
+    c = _build(_cfg("maps", validation=["bumps_c"]), patch_dirs, str(tmp_path))
+    assert c["roles"] == {
         "train": ["bumps_a", "bumps_b"],
         "validation": ["bumps_c"],
         "test": ["quarry"],
@@ -125,14 +142,14 @@ def test_split_by_maps(patch_dirs, tmp_path):
 
 
 def test_card_reports_counts_balance_histograms_and_gallery(patch_dirs, tmp_path):
-    card = build(_cfg(), patch_dirs, str(tmp_path))
-    assert json.loads((tmp_path / "card.json").read_text()) == json.loads(json.dumps(card))
-    for name, s in card["splits"].items():
+    c = _build(_cfg(), patch_dirs, str(tmp_path))
+    assert json.loads((tmp_path / "card.json").read_text()) == json.loads(json.dumps(c))
+    for name, s in c["splits"].items():
         df = pd.read_parquet(tmp_path / f"{name}.parquet")
         assert s["samples"] == len(df) and s["traversable"] == int(df["label"].sum())
         assert s["traversable"] + s["not_traversable"] == s["samples"]
     bumps = pd.read_parquet(f"{patch_dirs[0]}/samples.parquet")
-    assert card["maps"]["bumps_a"]["traversable"] == int(bumps["label"].sum())
+    assert c["maps"]["bumps_a"]["traversable"] == int(bumps["label"].sum())
     md = (tmp_path / "card.md").read_text()
     assert "| test_quarry |" in md and "| bumps_a | train |" in md and "gallery.png" in md
     for png in ("gallery.png", "advancement.png"):
@@ -141,18 +158,28 @@ def test_card_reports_counts_balance_histograms_and_gallery(patch_dirs, tmp_path
 
 
 def test_bad_inputs_fail_clearly(patch_dirs, tmp_path):
+    train = patch_dirs[:3]
+    names = [d.rsplit("/", 1)[1] for d in train]
     with pytest.raises(FileNotFoundError, match="has no samples.parquet"):
-        build(_cfg(), [*patch_dirs, str(tmp_path / "missing")], str(tmp_path / "a"))
+        build(_cfg(), names, [], [*train, str(tmp_path / "missing")], str(tmp_path / "a"))
     with pytest.raises(ValueError, match="match both"):
-        build(_cfg(test=["quarry", "bumps_a"]), patch_dirs, str(tmp_path / "b"))
-    # A map cut with another geometry cannot join the others.
+        roles(MAPS, _cfg(test=["quarry", "bumps_a"])["maps"])
+    with pytest.raises(ValueError, match="validation_by is 'runs' but validation maps"):
+        build(_cfg(), names[:2], names[2:], train, str(tmp_path / "v"))
+    # A map cut with another geometry cannot join the others, nor be tested on.
     odd = tmp_path / "patches" / "bumps_z"
     odd.mkdir(parents=True)
-    for f in ("samples.parquet", "patches.npy"):
-        shutil.copy(f"{patch_dirs[0]}/{f}", odd / f)
+    shutil.copy(f"{patch_dirs[0]}/patches.npy", odd / "patches.npy")
+    s = pd.read_parquet(f"{patch_dirs[0]}/samples.parquet").assign(map="bumps_z")
+    write_parquet(odd / "samples.parquet", s)
     geo = json.loads(open(f"{patch_dirs[0]}/geometry.json").read())
     write_json(odd / "geometry.json", {**geo, "pixels": geo["pixels"] + 2})
     with pytest.raises(ValueError, match="geometry of map bumps_z differs"):
-        build(_cfg(), [*patch_dirs, str(odd)], str(tmp_path / "c"))
+        build(_cfg(), [*names, "bumps_z"], [], [*train, str(odd)], str(tmp_path / "c"))
+    build(_cfg(), names, [], train, str(tmp_path / "d"))
+    with pytest.raises(ValueError, match="bumps_z/geometry.json: patch geometry differs"):
+        build_test_set(
+            str(odd), str(tmp_path / "d/geometry.json"), str(tmp_path / "d/test_z.parquet")
+        )
     with pytest.raises(ValueError, match="maps.validation matches no map"):
         roles(MAPS, _cfg("maps")["maps"], "maps")

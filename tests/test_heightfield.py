@@ -7,9 +7,9 @@ import pybullet
 import pytest
 from pybullet_utils.bullet_client import BulletClient
 
-from krocktrav import heightfield as hf
-from krocktrav import terrain
-from krocktrav.heightmap import Heightmap
+from krocktrav.world import heightfield as hf
+from krocktrav.world import spec, terrain
+from krocktrav.world.heightmap import Heightmap
 
 TOL_M = 1e-3  # the agreement the library promises
 
@@ -83,7 +83,7 @@ def test_bullet_triangulation_is_not_bilinear(client):
 
 
 def test_a_real_map_from_the_library(client):
-    hm = terrain.generate(terrain.catalog("maps")["train_bars_03"].spec_path)  # 601 x 401
+    hm = terrain.generate(spec.catalog("maps")["train_bars_03"].spec_path)  # 601 x 401
     hf.add_heightfield(client, hm)
     assert max(ray_errors(client, hm, n=4000)) <= TOL_M
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from krocktrav import metrics, models
-from krocktrav.dataset import roles
-from krocktrav.train import fit
+from krocktrav.data.dataset import roles
+from krocktrav.learn import metrics, models
+from krocktrav.learn.train import fit
 
 
 def test_auc_equals_pairwise_definition():

@@ -46,7 +46,6 @@ def _tiny_dataset(root: Path) -> Path:
             "map": "toy",
             "seed": 0,
             "episode": np.arange(n) // 32,
-            "patch_dir": str(patch_dir),
             "index": np.arange(n),
             "label": label,
         }
@@ -93,12 +92,12 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
     # The study, once upstream (rule mlflow_init), with the server as the one tracking URI.
     cfg = {
         "mlflow": {"tracking_uri": uri, "experiment": "server-test"},
-        "maps": {"train": ["toy"], "test": ["toy_test"]},
         "results": str(tmp_path / "results"),
     }
     study = tmp_path / "results/mlflow/study.json"
     subprocess.run(
-        [KROCKTRAV, "mlflow-init", "--config", json.dumps(cfg), "--out", str(study)],
+        [KROCKTRAV, "mlflow-init", "--config", json.dumps(cfg), "--train-maps", "toy"]
+        + ["--out", str(study)],
         cwd=work,
         env=env,
         check=True,
@@ -131,8 +130,12 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
                     str(point),
                     "--threads",
                     "1",
-                    "--dataset",
-                    str(dataset),
+                    "--train",
+                    str(dataset / "train.parquet"),
+                    "--validation",
+                    str(dataset / "validation.parquet"),
+                    "--patches",
+                    str(dataset.parent / "patches/toy"),
                     "--study",
                     str(study),
                     "--out-dir",

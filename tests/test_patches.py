@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from krocktrav.heightmap import Heightmap
+from krocktrav.data.patches import cut, cut_loop, geometry, load, run, subsample, threshold_m
 from krocktrav.io import write_json, write_parquet
-from krocktrav.patches import cut, cut_loop, geometry, load, run, subsample, threshold_m
+from krocktrav.world.heightmap import Heightmap
 
 ROBOT = {"length_m": 0.5, "head_offset_m": 0.14}
 # Calibration-like p99 flat-ground advancements per window (results/small, ~0.33 m/s).

@@ -16,7 +16,7 @@ import pybullet
 import pytest
 from pybullet_utils.bullet_client import BulletClient
 
-from krocktrav.robot import GAITS, PHYSICS_DT, Krock, body_geometry, configure_physics
+from krocktrav.sim.robot import GAITS, PHYSICS_DT, Krock, body_geometry, configure_physics
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "robots/krock/krock.urdf"

@@ -7,9 +7,9 @@ import pytest
 
 from conftest import LOG_COLUMNS, ROOT
 from krocktrav.config import validate
-from krocktrav.heightmap import Heightmap
-from krocktrav.logs import LogError, mcap_to_parquet, read_mcap
-from krocktrav.simulate import job_rng, run_job, spawn_poses
+from krocktrav.data.poses import LogError, mcap_to_parquet, read_mcap
+from krocktrav.sim.simulate import job_rng, run_job, spawn_poses
+from krocktrav.world.heightmap import Heightmap
 
 
 @pytest.fixture(scope="module")

@@ -14,8 +14,10 @@ import pytest
 import tifffile
 import yaml
 
-from krocktrav import terrain
-from krocktrav.heightmap import Heightmap
+from krocktrav.errors import SpecError
+from krocktrav.world import families, terrain
+from krocktrav.world import spec as kspec
+from krocktrav.world.heightmap import Heightmap
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = ROOT / "maps"
@@ -43,7 +45,7 @@ def spec(tmp_path: Path, name: str = "m.yaml", family: str = "bumps", params=Non
 
 def test_catalog_has_the_study_maps_and_is_fast():
     t = time.perf_counter()
-    cat = terrain.catalog(MAPS)
+    cat = kspec.catalog(MAPS)
     assert time.perf_counter() - t < 1.0  # the Snakefile calls it at parse time
     train = [n for n in cat if n.startswith("train_")]
     evals = [n for n in cat if n.startswith("eval_")]
@@ -54,7 +56,7 @@ def test_catalog_has_the_study_maps_and_is_fast():
         assert e.spec_path.parent.name == (folder or "maps"), n
     # The slope spec expands to one map per height factor, 1 to 7.
     assert {"train_slope_01_x1", "train_slope_01_x7"} <= set(cat)
-    families = {terrain.load_spec(e.spec_path)["family"] for e in cat.values()}
+    families = {kspec.load_spec(e.spec_path)["family"] for e in cat.values()}
     assert {
         "bumps",
         "holes",
@@ -71,19 +73,19 @@ def test_catalog_has_the_study_maps_and_is_fast():
 
 
 def test_eval_maps_use_other_seeds_than_training():
-    cat = terrain.catalog(MAPS)
-    seeds = {n: terrain.load_spec(e.spec_path)["seed"] for n, e in cat.items()}
+    cat = kspec.catalog(MAPS)
+    seeds = {n: kspec.load_spec(e.spec_path)["seed"] for n, e in cat.items()}
     train = {s for n, s in seeds.items() if n.startswith("train_")}
     assert not train & {s for n, s in seeds.items() if n.startswith("eval_")}
 
 
 def test_every_shipped_map_generates(tmp_path):
     """Each map: float32, finite, the spec's size, not flat unless it is the flat map."""
-    cat = terrain.catalog(MAPS)
+    cat = kspec.catalog(MAPS)
     for name, e in cat.items():
         if name.startswith("real_"):
             continue  # tested below
-        s = terrain.load_spec(e.spec_path)
+        s = kspec.load_spec(e.spec_path)
         hm = terrain.generate(e.spec_path, e.height_scale)
         assert hm.heights.dtype == np.float32 and np.isfinite(hm.heights).all(), name
         assert np.allclose(hm.size_m, s["size_m"]), name
@@ -178,15 +180,15 @@ def test_rocks_over_a_base_map(tmp_path):
 def test_spec_inputs_list_base_specs_and_data_files(tmp_path):
     spec(tmp_path, "base.yaml", family="steps")
     over = spec(tmp_path, "over.yaml", family="rocks", params={"base": "base.yaml"})
-    assert terrain.spec_inputs(over) == [str(over), str(tmp_path / "base.yaml")]
+    assert kspec.spec_inputs(over) == [str(over), str(tmp_path / "base.yaml")]
     Heightmap(np.zeros((10, 10)), 0.05).save(tmp_path / "hm.npy")
     imp = import_spec(tmp_path, "hm.npy")
-    assert terrain.spec_inputs(imp) == [
+    assert kspec.spec_inputs(imp) == [
         str(imp),
         str(tmp_path / "hm.npy"),
         str(tmp_path / "hm.json"),
     ]
-    real = terrain.spec_inputs(MAPS / "real" / "real_jacksboro.yaml")
+    real = kspec.spec_inputs(MAPS / "real" / "real_jacksboro.yaml")
     assert real[1].endswith("jacksboro_fault_dem.npz") and Path(real[1]).is_file()
 
 
@@ -194,7 +196,7 @@ def test_height_scales_expand_to_maps(tmp_path):
     d = tmp_path / "maps"
     d.mkdir()
     p = spec(d, "hill.yaml", height_scales=[1, 2.5])
-    cat = terrain.catalog(d)
+    cat = kspec.catalog(d)
     assert set(cat) == {"hill_x1", "hill_x2.5"}
     one = terrain.generate(p, cat["hill_x1"].height_scale).heights
     two = terrain.generate(p, cat["hill_x2.5"].height_scale).heights
@@ -259,7 +261,7 @@ def test_geotiff_reads_its_pixel_scale(tmp_path):
     tifffile.imwrite(tmp_path / "dem.tif", h, extratags=geo)
     hm = terrain.generate(import_spec(tmp_path, "dem.tif", subtract_min=True))
     assert np.allclose(hm.heights, h[::-1] - h.min(), atol=1e-5)
-    with pytest.raises(terrain.SpecError, match=r"imp\.yaml.*params\.file_resolution_m"):
+    with pytest.raises(SpecError, match=r"imp\.yaml.*params\.file_resolution_m"):
         terrain.generate(import_spec(tmp_path, "dem.tif", file_resolution_m=0.02))
 
 
@@ -286,15 +288,15 @@ def test_geotiff_reads_its_pixel_scale(tmp_path):
 )
 def test_bad_specs_name_file_and_field(tmp_path, change, field):
     p = spec(tmp_path, "bad_spec.yaml", **change)
-    with pytest.raises(terrain.SpecError) as e:
-        terrain.load_spec(p)
+    with pytest.raises(SpecError) as e:
+        kspec.load_spec(p)
     assert "bad_spec.yaml" in str(e.value) and f"'{field}'" in str(e.value), str(e.value)
 
 
 def test_bad_imports_name_file_and_field(tmp_path):
     def fails(field, **params):
         p = import_spec(tmp_path, **params)
-        with pytest.raises(terrain.SpecError) as e:
+        with pytest.raises(SpecError) as e:
             terrain.generate(p)
         assert "imp.yaml" in str(e.value) and f"'{field}'" in str(e.value), str(e.value)
 
@@ -319,19 +321,19 @@ def test_bad_imports_name_file_and_field(tmp_path):
         size_m=[1.0, 1.0],
         params={"file": "ok.npy", "file_resolution_m": 0.05},
     )
-    with pytest.raises(terrain.SpecError, match=r"imp\.yaml.*'size_m'.*does not match the file"):
+    with pytest.raises(SpecError, match=r"imp\.yaml.*'size_m'.*does not match the file"):
         terrain.generate(p)
 
 
 def test_missing_spec_and_missing_base_are_named(tmp_path):
-    with pytest.raises(terrain.SpecError, match="nowhere.yaml"):
-        terrain.load_spec(tmp_path / "nowhere.yaml")
+    with pytest.raises(SpecError, match="nowhere.yaml"):
+        kspec.load_spec(tmp_path / "nowhere.yaml")
     p = spec(tmp_path, "r.yaml", family="rocks", params={"base": "gone.yaml"})
-    with pytest.raises(terrain.SpecError, match=r"r\.yaml.*'params\.base'.*gone\.yaml"):
-        terrain.load_spec(p)
+    with pytest.raises(SpecError, match=r"r\.yaml.*'params\.base'.*gone\.yaml"):
+        kspec.load_spec(p)
     p = spec(tmp_path, "loop.yaml", family="rocks", params={"base": "loop.yaml"})
-    with pytest.raises(terrain.SpecError, match=r"loop\.yaml.*'params\.base'.*itself"):
-        terrain.load_spec(p)
+    with pytest.raises(SpecError, match=r"loop\.yaml.*'params\.base'.*itself"):
+        kspec.load_spec(p)
 
 
 # ---------------------------------------------------------------- outputs
@@ -396,7 +398,7 @@ def test_cli_bad_spec_is_one_clear_line(tmp_path):
 
 def test_readme_documents_every_family_and_parameter():
     text = (MAPS / "README.md").read_text()
-    for name, fam in terrain.FAMILIES.items():
+    for name, fam in families.FAMILIES.items():
         assert f"### `{name}`" in text, name
         for param in fam.params:
             assert f"| `{param}` |" in text, (name, param)

@@ -40,7 +40,7 @@ def test_mcap_reads_back(small_study):
 
 
 def test_parquet_has_documented_columns(small_study):
-    logs = pd.read_parquet(small_study / "results/small/logs/small_bumps/seed0.parquet")
+    logs = pd.read_parquet(small_study / "results/small/poses/small_bumps/seed0.parquet")
     assert set(LOG_COLUMNS) <= set(logs.columns)
     assert any(c.startswith("q_") for c in logs.columns)
     assert logs["t"].dtype == np.float64 and logs["episode"].dtype == np.int32
@@ -106,7 +106,7 @@ def test_completed_study_plans_nothing(rerun_copy):
 
 
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
-    planned = _dry_run_with(rerun_copy, {"train": {"lr": 0.002}})
+    planned = _dry_run_with(rerun_copy, {"train": {"epochs": 3}})
     assert set(planned) == {"train", "select", "evaluate", "evaluation_summary", "all"}, planned
     assert planned["train"] == 2
 
@@ -114,7 +114,7 @@ def test_training_change_plans_only_training_and_evaluation(rerun_copy):
 def test_window_change_plans_advancement_and_downstream(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"advancement": {"window_s": 1.0}})
     assert {"advancement", "calibrate", "patches", "dataset", "train"} <= set(planned), planned
-    assert not {"simulate", "logs", "terrain"} & set(planned), planned
+    assert not {"simulate", "poses", "terrain"} & set(planned), planned
 
 
 def test_lint_is_clean(tmp_path):
@@ -171,7 +171,7 @@ def test_killed_campaign_finishes_with_rerun_incomplete(tmp_path):
     import sys
     import time
 
-    from krocktrav.logs import read_mcap
+    from krocktrav.data.poses import read_mcap
 
     work = copy_project(tmp_path)
     cfg = yaml.safe_load((work / SMALL).read_text())

@@ -1,3 +1,3 @@
-from .cli import main
+from krocktrav.cli import main
 
 main()

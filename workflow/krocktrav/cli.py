@@ -7,117 +7,146 @@ calls exactly one subcommand. Imports are lazy so that `krocktrav --help` is fas
 from __future__ import annotations
 
 import argparse
+import logging
+import os
 import sys
 
 
 def _terrain(a):
-    from . import terrain
+    from krocktrav.world import terrain
 
     terrain.build(a.spec, a.height_scale, a.out, a.preview)
 
 
 def _contact_sheet(a):
-    from . import terrain
+    from krocktrav.world import preview
 
-    terrain.contact_sheet(a.inputs, a.out)
+    preview.contact_sheet(a.inputs, a.out)
 
 
 def _render_robot(a):
-    from . import render
+    from krocktrav.sim import render
 
     render.render_walk(a.urdf, a.gait, a.seconds, a.out_dir, a.fps)
 
 
 def _simulate(a):
-    from . import config, simulate
+    from krocktrav import config
+    from krocktrav.sim import simulate
 
     cfg = config.load(a.config)
     simulate.run_job(cfg, a.map, a.heightmap, a.seed, a.out)
 
 
-def _logs(a):
-    from . import logs
+def _poses(a):
+    from krocktrav.data import poses
 
-    logs.mcap_to_parquet(a.mcap, a.out)
+    poses.mcap_to_parquet(a.mcap, a.out)
 
 
 def _advancement(a):
-    from . import advancement, config
+    from krocktrav import config
+    from krocktrav.data import advancement
 
     cfg = config.load(a.config)
     advancement.run(cfg, a.logs, a.heightmap, a.out, a.drops)
 
 
 def _drops_summary(a):
-    from . import advancement
+    from krocktrav.data import advancement
 
     advancement.summarise_drops(a.drops, a.out)
 
 
 def _trajectories(a):
-    from . import figures
+    from krocktrav.data import trajectories
 
-    figures.trajectories(a.heightmap, a.advancement, a.out, a.window_s)
+    trajectories.trajectories(a.heightmap, a.advancement, a.out, a.window_s)
 
 
 def _calibrate(a):
-    from . import advancement, config
+    from krocktrav import config
+    from krocktrav.data import calibration
 
     cfg = config.load(a.config)
-    advancement.calibrate(cfg, a.logs, a.heightmap, a.out)
+    calibration.calibrate(cfg, a.logs, a.heightmap, a.out)
 
 
 def _patches(a):
-    from . import config, patches
+    from krocktrav import config
+    from krocktrav.data import patches
 
     cfg = config.load(a.config)
     patches.run(cfg, a.heightmap, a.advancement, a.calibration, a.out_dir)
 
 
 def _dataset(a):
-    from . import config, dataset
+    from krocktrav import config
+    from krocktrav.data import dataset
 
     cfg = config.load(a.config)
-    dataset.build(cfg, a.patches, a.out_dir)
+    dataset.build(cfg, a.train_maps, a.validation_maps, a.patches, a.out_dir)
+
+
+def _test_set(a):
+    from krocktrav.data import dataset
+
+    dataset.build_test_set(a.patches, a.geometry, a.out)
+
+
+def _dataset_card(a):
+    from krocktrav import config
+    from krocktrav.data import dataset
+
+    cfg = config.load(a.config)
+    dataset.card(cfg, a.splits, a.patches, a.out_dir)
 
 
 def _mlflow_init(a):
-    from . import config, tracking
+    from krocktrav import config
+    from krocktrav.learn import tracking
 
     cfg = config.load(a.config)
-    tracking.init_study(cfg, a.out)
+    tracking.init_study(cfg, a.train_maps, a.out)
 
 
 def _train(a):
     import json
 
-    from . import train
+    from krocktrav.learn import train
 
-    train.run(json.loads(a.hp), a.point, a.threads, a.dataset, a.study, a.out_dir)
+    train.run(
+        json.loads(a.hp),
+        a.point,
+        a.threads,
+        a.train,
+        a.validation,
+        a.patches,
+        a.study,
+        a.out_dir,
+    )
 
 
 def _select(a):
-    from . import config, evaluate
+    from krocktrav.learn import select
 
-    cfg = config.load(a.config)
-    evaluate.select(cfg, a.models, a.out)
+    select.select(a.metrics, a.models, a.out, a.out_model)
 
 
 def _evaluate(a):
-    from . import config, evaluate
+    from krocktrav.learn import evaluate
 
-    cfg = config.load(a.config)
-    evaluate.run(cfg, a.selected, a.dataset, a.test_map, a.study, a.out)
+    evaluate.run(a.threads, a.selected, a.model, a.test, a.patches, a.study, a.out, a.roc)
 
 
 def _evaluation_summary(a):
-    from . import evaluate
+    from krocktrav.learn import evaluate
 
     evaluate.summarise(a.evaluations, a.selected, a.study, a.out)
 
 
 def _check_config(a):
-    from . import config
+    from krocktrav import config
 
     config.load(a.config)
     print(f"{a.config}: valid")
@@ -159,7 +188,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, required=True)
     s.add_argument("--out", required=True)
 
-    s = cmd("logs", _logs, "convert one MCAP to Parquet")
+    s = cmd("poses", _poses, "convert one simulation MCAP to a pose table (Parquet)")
     s.add_argument("--mcap", required=True)
     s.add_argument("--out", required=True)
 
@@ -193,35 +222,54 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--calibration", required=True)
     s.add_argument("--out-dir", required=True)
 
-    s = cmd("dataset", _dataset, "assemble train / validation / test sets")
+    s = cmd("dataset", _dataset, "assemble the train and validation sets")
     s.add_argument("--config", required=True)
+    s.add_argument("--train-maps", nargs="+", required=True)
+    s.add_argument("--validation-maps", nargs="*", default=[])
+    s.add_argument("--patches", nargs="+", required=True, help="patch folders, one per map")
+    s.add_argument("--out-dir", required=True)
+
+    s = cmd("test-set", _test_set, "the test set of one held-out map")
+    s.add_argument("--patches", required=True, help="the map's patch folder")
+    s.add_argument("--geometry", required=True, help="the training set's geometry.json")
+    s.add_argument("--out", required=True, help="test_<map>.parquet")
+
+    s = cmd("dataset-card", _dataset_card, "the dataset card: tables, histograms, gallery")
+    s.add_argument("--config", required=True)
+    s.add_argument("--splits", nargs="+", required=True, help="split tables (.parquet)")
     s.add_argument("--patches", nargs="+", required=True, help="patch folders, one per map")
     s.add_argument("--out-dir", required=True)
 
     s = cmd("mlflow-init", _mlflow_init, "create the MLflow store, experiment and study run")
     s.add_argument("--config", required=True)
+    s.add_argument("--train-maps", nargs="+", required=True, help="the study's training maps")
     s.add_argument("--out", required=True)
 
     s = cmd("train", _train, "train one sweep point")
     s.add_argument("--hp", required=True, help="JSON of the point's hyperparameters")
     s.add_argument("--point", type=int, required=True, help="the point's index, for names")
     s.add_argument("--threads", type=int, default=2)
-    s.add_argument("--dataset", required=True)
+    s.add_argument("--train", required=True, help="train.parquet")
+    s.add_argument("--validation", required=True, help="validation.parquet")
+    s.add_argument("--patches", nargs="+", required=True, help="patch folders of their maps")
     s.add_argument("--study", required=True)
     s.add_argument("--out-dir", required=True)
 
     s = cmd("select", _select, "choose the sweep point by validation AUC")
-    s.add_argument("--config", required=True)
-    s.add_argument("--models", nargs="+", required=True, help="metrics.json of each point")
-    s.add_argument("--out", required=True)
+    s.add_argument("--metrics", nargs="+", required=True, help="metrics.json of each point")
+    s.add_argument("--models", nargs="+", required=True, help="model.pt of each point, in order")
+    s.add_argument("--out", required=True, help="selected.json")
+    s.add_argument("--out-model", required=True, help="where the chosen model is copied")
 
     s = cmd("evaluate", _evaluate, "evaluate the chosen model on one test map")
-    s.add_argument("--config", required=True)
-    s.add_argument("--selected", required=True)
-    s.add_argument("--dataset", required=True)
-    s.add_argument("--test-map", required=True)
+    s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--selected", required=True, help="selected.json")
+    s.add_argument("--model", required=True, help="the selected model file")
+    s.add_argument("--test", required=True, help="test_<map>.parquet")
+    s.add_argument("--patches", required=True, help="the map's patch folder")
     s.add_argument("--study", required=True)
-    s.add_argument("--out", required=True)
+    s.add_argument("--out", required=True, help="<map>.json")
+    s.add_argument("--roc", required=True, help="ROC curve PNG")
 
     s = cmd("evaluation-summary", _evaluation_summary, "all test maps in one table, to MLflow")
     s.add_argument("--evaluations", nargs="+", required=True)
@@ -233,10 +281,19 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> None:
     args = parser().parse_args(argv)
+    # Progress goes to stderr, which every rule sends to its log file.
+    logging.basicConfig(
+        level=os.environ.get("KROCKTRAV_LOG_LEVEL", "INFO"),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    from krocktrav.errors import KrockError
+
     try:
         args.func(args)
-    except (ValueError, FileNotFoundError) as e:
-        # Bad input: one clear line naming the file or key, no traceback.
+    except KrockError as e:
+        # Bad input: one clear line naming the file, key or value; no traceback. Anything
+        # else is a bug and keeps its traceback.
         print(f"krocktrav {args.command}: error: {e}", file=sys.stderr)
         sys.exit(2)
 

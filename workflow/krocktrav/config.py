@@ -1,25 +1,27 @@
-"""Load the study config and check it against workflow/schemas/config.schema.yaml."""
+"""Load the study config and check it against the package's schemas/config.schema.yaml."""
 
 from __future__ import annotations
 
 import copy
 import json
 import os
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import jsonschema
 import yaml
 
-SCHEMA_PATH = Path(__file__).resolve().parent.parent / "schemas" / "config.schema.yaml"
+from krocktrav.errors import ConfigError
 
+# Package data: found the same way in an editable install and in a built wheel.
+SCHEMA = resources.files("krocktrav") / "schemas" / "config.schema.yaml"
 
-class ConfigError(ValueError):
-    """The config is wrong; the message names the key and what was expected."""
+__all__ = ["ConfigError", "load", "validate", "sweep_points"]
 
 
 def _schema() -> dict:
-    return yaml.safe_load(SCHEMA_PATH.read_text())
+    return yaml.safe_load(SCHEMA.read_text())
 
 
 def _fill_defaults(instance: Any, schema: dict) -> None:

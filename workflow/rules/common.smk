@@ -7,8 +7,11 @@ import sys
 from snakemake.utils import min_version
 
 from krocktrav import config as kconfig
-from krocktrav import dataset as kdataset
-from krocktrav import terrain as kterrain
+from krocktrav import deps as kdeps
+from krocktrav.data import dataset as kdataset
+from krocktrav.errors import KrockError
+from krocktrav.sim.robot import resolve_urdf
+from krocktrav.world import spec as kspec
 
 min_version("9.0")
 
@@ -33,8 +36,9 @@ config.update(_checked)
 
 R = config["results"]
 try:
-    MAPS = kterrain.catalog(config["maps_dir"])
-except kterrain.SpecError as e:
+    MAPS = kspec.catalog(config["maps_dir"])
+    URDF = str(resolve_urdf(config["robot"]["urdf"]))
+except KrockError as e:
     raise WorkflowError(str(e))
 ROLES = kdataset.roles(list(MAPS), config["maps"], config["dataset"]["validation_by"])
 if config["maps"]["calibration"] not in MAPS:
@@ -52,13 +56,12 @@ CAL = config["maps"]["calibration"]
 STUDY_MAPS = ROLES["train"] + ROLES["validation"] + ROLES["test"]
 SWEEP = list(range(len(config["train"]["sweep"])))
 
-# The package's own source: a rule lists the modules it runs as inputs, so editing a
-# stage's code reruns that stage and what follows (checksummed: touching is not editing).
-PKG = os.path.dirname(kterrain.__file__)
 
-
-def code(*modules):
-    return [os.path.join(PKG, f"{m}.py") for m in modules]
+def code(command):
+    """The package modules `krocktrav <command>` runs (its import closure, krocktrav.deps):
+    as a rule's inputs, editing a stage's code reruns that stage and what follows
+    (checksummed: touching is not editing)."""
+    return kdeps.command_modules(command)
 
 
 # Faster CPU training: no page-fault storms from glibc returning memory (platform.md).
@@ -95,3 +98,23 @@ ADVANCEMENT_JOBS = {
     "map": [m for m in STUDY_MAPS for s in seeds(m)],
     "seed": [s for m in STUDY_MAPS for s in seeds(m)],
 }
+
+
+def patch_files(maps):
+    """Every file of the maps' patch folders: a job that reads patches declares them."""
+    return {
+        k: expand(f"{R}/patches/{{map}}/{f}", map=maps)
+        for k, f in (
+            ("patches", "patches.npy"),
+            ("samples", "samples.parquet"),
+            ("geometry", "geometry.json"),
+        )
+    }
+
+
+def patch_dirs(files):
+    return [os.path.dirname(f) for f in files]
+
+
+# Maps whose patches train a model (the validation maps when validation_by is maps).
+TRAIN_MAPS = ROLES["train"] + ROLES["validation"]

@@ -1,8 +1,9 @@
 rule simulate:
     input:
-        code=code("simulate", "robot", "heightfield", "heightmap", "io"),
+        code=code("simulate"),
         heights=f"{R}/terrain/{{map}}.npy",
-        urdf=config["robot"]["urdf"],
+        meta=f"{R}/terrain/{{map}}.json",
+        urdf=URDF,
     output:
         f"{R}/sim/{{map}}/seed{{seed}}.mcap",
     log:
@@ -20,5 +21,5 @@ rule simulate:
     params:
         cfg=cfg("simulation", "robot"),
     shell:
-        "krocktrav simulate --config {params.cfg} --map {wildcards.map}"
-        " --heightmap {input.heights} --seed {wildcards.seed} --out {output} > {log} 2>&1"
+        "krocktrav simulate --config {params.cfg} --map {wildcards.map:q}"
+        " --heightmap {input.heights:q} --seed {wildcards.seed} --out {output:q} > {log:q} 2>&1"

@@ -1,9 +1,9 @@
 rule terrain:
     input:
-        code=code("terrain", "heightmap", "io"),
+        code=code("terrain"),
         # The spec and every file it reads (base specs, imported DEMs).
         spec=spec,
-        data=lambda w: kterrain.spec_inputs(MAPS[w.map].spec_path)[1:],
+        data=lambda w: kspec.spec_inputs(MAPS[w.map].spec_path)[1:],
     output:
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
@@ -17,13 +17,13 @@ rule terrain:
     params:
         scale=lambda w: MAPS[w.map].height_scale,
     shell:
-        "krocktrav terrain --spec {input.spec} --height-scale {params.scale}"
-        " --out {output.heights} --preview {output.preview} > {log} 2>&1"
+        "krocktrav terrain --spec {input.spec:q} --height-scale {params.scale}"
+        " --out {output.heights:q} --preview {output.preview:q} > {log:q} 2>&1"
 
 
 rule contact_sheet:
     input:
-        code=code("terrain"),
+        code=code("contact-sheet"),
         heights=expand(f"{R}/terrain/{{map}}.npy", map=STUDY_MAPS + [CAL]),
     output:
         f"{R}/terrain/contact_sheet.png",
@@ -34,4 +34,4 @@ rule contact_sheet:
     conda:
         "../../envs/terrain.yaml"
     shell:
-        "krocktrav contact-sheet --inputs {input.heights} --out {output} > {log} 2>&1"
+        "krocktrav contact-sheet --inputs {input.heights:q} --out {output:q} > {log:q} 2>&1"

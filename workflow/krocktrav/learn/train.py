@@ -10,10 +10,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from . import metrics, models
-from .dataset import PatchSet
-from .io import atomic_path, write_json
-from .tracking import open_study
+from krocktrav.data.dataset import PatchSet
+from krocktrav.errors import KrockError
+from krocktrav.io import atomic_path, write_json
+from krocktrav.learn import metrics, models
+from krocktrav.learn.tracking import open_study
 
 
 def predict(model: nn.Module, patches: np.ndarray, batch: int = 512) -> np.ndarray:
@@ -89,19 +90,27 @@ HYPERPARAMETERS = ("model", "epochs", "batch_size", "lr", "weight_decay", "seed"
 
 
 def run(
-    hp: dict, point: int, threads: int, dataset_dir: str, study_json: str, out_dir: str
+    hp: dict,
+    point: int,
+    threads: int,
+    train_parquet: str,
+    validation_parquet: str,
+    patch_dirs: list[str],
+    study_json: str,
+    out_dir: str,
 ) -> dict:
-    """Train sweep point `point` with hyperparameters `hp` (config.sweep_points gives them)."""
+    """Train sweep point `point` with hyperparameters `hp` (config.sweep_points gives them)
+    on the split tables, whose patches are in `patch_dirs` (one folder per map)."""
     import mlflow
 
     missing = [k for k in HYPERPARAMETERS if k not in hp]
     if missing:
-        raise ValueError(f"train --hp: missing hyperparameters {missing}")
+        raise KrockError(f"train --hp: missing hyperparameters {missing}")
     hp = {k: hp[k] for k in HYPERPARAMETERS}
     torch.set_num_threads(threads)
     torch.use_deterministic_algorithms(True)
-    train_set = PatchSet(Path(dataset_dir) / "train.parquet")
-    val_set = PatchSet(Path(dataset_dir) / "validation.parquet")
+    train_set = PatchSet(train_parquet, patch_dirs)
+    val_set = PatchSet(validation_parquet, patch_dirs)
     x_train, x_val = train_set.patches(), val_set.patches()
 
     study = open_study(study_json)
@@ -145,7 +154,6 @@ def run(
             "hyperparameters": hp,
             **best,
             "run_id": run.info.run_id,
-            "model_path": str(out / "model.pt"),
             "parameters": models.parameters(model),
         }
     write_json(out / "metrics.json", result)

@@ -7,6 +7,8 @@ from collections.abc import Callable
 import torch
 from torch import nn
 
+from krocktrav.errors import KrockError
+
 
 class SqueezeExcite(nn.Module):
     def __init__(self, ch: int, reduction: int = 4):
@@ -96,7 +98,7 @@ REGISTRY: dict[str, Callable[[int], nn.Module]] = {
 def build(name: str, pixels: int) -> nn.Module:
     """A model for square patches of `pixels`; it returns one logit per patch."""
     if name not in REGISTRY:
-        raise ValueError(f"train.model is '{name}', expected one of {sorted(REGISTRY)}")
+        raise KrockError(f"train.model is '{name}', expected one of {sorted(REGISTRY)}")
     return REGISTRY[name](pixels)
 
 

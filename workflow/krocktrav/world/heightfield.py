@@ -21,7 +21,8 @@ import math
 
 import numpy as np
 
-from .heightmap import Heightmap
+from krocktrav.errors import DataError
+from krocktrav.world.heightmap import Heightmap
 
 # Heightfields over this many samples are silently corrupted by PyBullet 3.2.7.
 MAX_SAMPLES = 2_097_152
@@ -36,7 +37,7 @@ def tile_ranges(
     strictly inside one of them.
     """
     if max_samples > MAX_SAMPLES:
-        raise ValueError(f"max_samples {max_samples} is over PyBullet's limit {MAX_SAMPLES}")
+        raise DataError(f"max_samples {max_samples} is over PyBullet's limit {MAX_SAMPLES}")
     ny, nx = shape
     best: tuple[int, float, int, int] | None = None
     # A few dozen tile counts at most: this loop is over tilings, not pixels.
@@ -51,7 +52,7 @@ def tile_ranges(
         if best is not None and ty > best[0]:
             break
     if best is None:
-        raise ValueError(f"cannot tile {ny}x{nx} into tiles of {max_samples} samples")
+        raise DataError(f"cannot tile {ny}x{nx} into tiles of {max_samples} samples")
     _, _, ty, tx = best
 
     def cuts(n: int, k: int) -> list[int]:
@@ -70,7 +71,7 @@ def _add_one(
 ) -> int:
     ny, nx = h.shape
     if nx * ny > MAX_SAMPLES:  # never hand PyBullet a grid it would corrupt
-        raise ValueError(
+        raise DataError(
             f"heightfield tile of {ny}x{nx} = {nx * ny} samples is over "
             f"PyBullet's limit of {MAX_SAMPLES} samples"
         )

@@ -16,9 +16,12 @@ from __future__ import annotations
 
 import functools
 import math
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+from krocktrav.errors import KrockError, MissingFileError
 
 PHYSICS_DT = 1.0 / 200.0
 CONTROL_EVERY = 4  # physics steps per controller update (50 Hz)
@@ -53,14 +56,24 @@ DEFAULT_URDF = "robots/krock/krock.urdf"
 BODY_LINKS = ("front_girdle", "trunk", "hind_girdle")  # the head is a shape of the first
 
 
-def _resolve(urdf_path: str | Path) -> str:
+def resolve_urdf(urdf_path: str | Path) -> Path:
+    """The URDF file: the path as given (relative to the working directory), else the
+    package's copy of the project's robots/ folder (package data, so a wheel has it too)."""
     p = Path(urdf_path)
-    if not p.is_absolute() and not p.exists():
-        # Fall back to the repository copy so the package works from any directory.
-        repo = Path(__file__).resolve().parents[2] / p
-        if repo.exists():
-            p = repo
-    return str(p)
+    if p.is_file():
+        return p
+    if not p.is_absolute():
+        packaged = resources.files("krocktrav") / p.as_posix()
+        if packaged.is_file():
+            return Path(str(packaged))
+    raise MissingFileError(
+        f"robot.urdf: {urdf_path} does not exist (a relative path is looked up in the "
+        "working directory, then in the package's robots/ folder)"
+    )
+
+
+def _resolve(urdf_path: str | Path) -> str:
+    return str(resolve_urdf(urdf_path))
 
 
 def configure_physics(client) -> dict:
@@ -163,7 +176,7 @@ class Krock:
 
     def __init__(self, client, urdf_path: str | Path = DEFAULT_URDF, gait: str = "normal"):
         if gait not in GAITS:
-            raise ValueError(f"gait must be one of {sorted(GAITS)}, got {gait!r}")
+            raise KrockError(f"gait must be one of {sorted(GAITS)}, got {gait!r}")
         self.client = client
         self.gait = gait
         self.params = dict(GAITS[gait])
@@ -274,7 +287,7 @@ class Krock:
     def _advance(self, seconds: float, walk: bool) -> None:
         n = int(round(seconds / PHYSICS_DT))
         if n < 0 or abs(n * PHYSICS_DT - seconds) > 1e-9:
-            raise ValueError(f"{seconds} s is not a multiple of the {PHYSICS_DT} s timestep")
+            raise KrockError(f"{seconds} s is not a multiple of the {PHYSICS_DT} s timestep")
         dtc = PHYSICS_DT * CONTROL_EVERY
         max_dq = MAX_VELOCITY * dtc
         for _ in range(n):

@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .heightmap import Heightmap
-from .io import read_json, write_json, write_parquet
+from krocktrav.errors import DataError
+from krocktrav.io import read_json, write_json, write_parquet
+from krocktrav.world.heightmap import Heightmap
 
 DROP_REASONS = ("settle", "flipped", "edge", "window_past_end")
 
@@ -96,7 +97,7 @@ def totals(per_episode: pd.DataFrame) -> dict[str, int]:
 def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, drops_json: str):
     df = pd.read_parquet(logs_parquet)
     if df.empty:
-        raise ValueError(f"{logs_parquet}: log has no rows")
+        raise DataError(f"{logs_parquet}: log has no rows")
     hm = Heightmap.load(heightmap_path, mmap=True)
     cleaned, per_episode = clean(df, hm.bounds, cfg["cleaning"], cfg["advancement"]["window_s"])
     # Keep what downstream stages need; joints stay in the log Parquet.
@@ -105,7 +106,6 @@ def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, dro
     write_json(
         drops_json,
         {
-            "log": str(logs_parquet),
             "window_s": cfg["advancement"]["window_s"],
             **totals(per_episode),
             "episodes": per_episode.astype({"map": str}).to_dict("records"),
@@ -115,7 +115,7 @@ def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, dro
 
 def summarise_drops(drops_jsons: list[str], out_csv: str) -> pd.DataFrame:
     """One row per run (map, seed, episode): rows in, dropped per reason, rows out."""
-    from .io import atomic_path
+    from krocktrav.io import atomic_path
 
     rows = [r for p in drops_jsons for r in read_json(p)["episodes"]]
     table = pd.DataFrame(
@@ -124,42 +124,3 @@ def summarise_drops(drops_jsons: list[str], out_csv: str) -> pd.DataFrame:
     with atomic_path(out_csv) as tmp:
         table.to_csv(tmp, index=False)
     return table
-
-
-CALIBRATION_WINDOWS_S = (1.0, 2.0, 3.0)
-
-
-def calibrate(cfg: dict, logs_parquets: list[str], heightmap_path: str, out_json: str) -> dict:
-    """Flat-ground advancement per window: the patch size and default threshold come from it."""
-    df = pd.concat([pd.read_parquet(p) for p in logs_parquets], ignore_index=True)
-    if df.empty:
-        raise ValueError(f"calibration logs {logs_parquets} have no rows")
-    bounds = Heightmap.load(heightmap_path, mmap=True).bounds
-    window = cfg["advancement"]["window_s"]
-    result = {"window_s": window, "logs": [str(p) for p in logs_parquets], "windows": {}}
-    for w in sorted({*CALIBRATION_WINDOWS_S, window}):
-        cleaned, _ = clean(df, bounds, cfg["cleaning"], w)
-        adv = cleaned["advancement"].to_numpy()
-        if len(adv) == 0:
-            raise ValueError(f"calibration: no clean samples for a {w} s window in {logs_parquets}")
-        result["windows"][f"{w:g}"] = {
-            "mean_m": float(adv.mean()),
-            "std_m": float(adv.std()),
-            "p99_m": float(np.percentile(adv, 99)),
-            "samples": int(len(adv)),
-        }
-    chosen = result["windows"][f"{window:g}"]
-    result["mean_advancement_m"] = chosen["mean_m"]
-    # A robust maximum: the patch must reach as far as the robot can go in one window.
-    result["max_advancement_m"] = chosen["p99_m"]
-    result["speed_m_s"] = chosen["mean_m"] / window
-    write_json(out_json, result)
-    return result
-
-
-def load_calibration(path: str) -> dict:
-    cal = read_json(path)
-    for key in ("window_s", "mean_advancement_m", "max_advancement_m"):
-        if key not in cal:
-            raise ValueError(f"{path}: calibration has no '{key}'")
-    return cal

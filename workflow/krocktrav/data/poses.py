@@ -8,8 +8,8 @@ import os
 import numpy as np
 import pandas as pd
 
-from .io import write_parquet
-from .simulate import JOINT_TOPIC, POSE_TOPIC
+from krocktrav.io import write_parquet
+from krocktrav.sim.topics import JOINT_TOPIC, POSE_TOPIC
 
 
 class LogError(ValueError):

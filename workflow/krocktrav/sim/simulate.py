@@ -17,23 +17,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import __version__
-from .heightmap import Heightmap
-from .io import atomic_path
-
-POSE_TOPIC = "/krock/pose"
-JOINT_TOPIC = "/krock/joints"
-JOINT_SCHEMA = {
-    "title": "krocktrav.JointState",
-    "type": "object",
-    "properties": {
-        "episode": {"type": "integer"},
-        "t": {"type": "number", "description": "simulated seconds since the episode start"},
-        "name": {"type": "array", "items": {"type": "string"}},
-        "position": {"type": "array", "items": {"type": "number"}},
-        "velocity": {"type": "array", "items": {"type": "number"}},
-    },
-}
+from krocktrav import __version__
+from krocktrav.errors import KrockError
+from krocktrav.io import atomic_path
+from krocktrav.sim.topics import JOINT_SCHEMA, JOINT_TOPIC, POSE_TOPIC
+from krocktrav.world.heightmap import Heightmap
 
 
 @dataclass
@@ -70,7 +58,7 @@ def spawn_poses(
     """
     xmin, xmax, ymin, ymax = hm.bounds
     if xmax - xmin <= 2 * margin_m or ymax - ymin <= 2 * margin_m:
-        raise ValueError(
+        raise KrockError(
             f"map {hm.meta.get('spec', '')} of {hm.size_m} m is too small for an "
             f"edge margin of {margin_m} m"
         )
@@ -87,7 +75,7 @@ def spawn_poses(
         inside = hm.distance_to_edge(x_c, y_c) >= margin_m
         rows, cols = rows[inside], cols[inside]
         if len(rows) == 0:
-            raise ValueError(
+            raise KrockError(
                 f"map {hm.meta.get('spec', '')}: no flat ground for spawn='flat' "
                 f"(footprint {footprint_m} m, tolerance {flat_tolerance_m} m)"
             )
@@ -98,7 +86,7 @@ def spawn_poses(
         x = np.clip(x, xmin + margin_m, xmax - margin_m)
         y = np.clip(y, ymin + margin_m, ymax - margin_m)
     else:
-        raise ValueError(f"simulation.spawn is '{strategy}', expected 'random' or 'flat'")
+        raise KrockError(f"simulation.spawn is '{strategy}', expected 'random' or 'flat'")
     yaw = rng.uniform(-np.pi, np.pi, n)
     return np.stack([x, y, yaw], axis=1)
 
@@ -133,8 +121,8 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
     from pybullet_utils.bullet_client import BulletClient
 
-    from . import robot
-    from .heightfield import add_heightfield
+    from krocktrav.sim import robot
+    from krocktrav.world.heightfield import add_heightfield
 
     sim, rcfg = cfg["simulation"], cfg["robot"]
     hm = Heightmap.load(heightmap_path)

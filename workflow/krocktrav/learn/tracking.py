@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .io import read_json, write_json
+from krocktrav.io import read_json, write_json
 
 # No network here and no reason to phone home.
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
@@ -23,7 +23,7 @@ def tracking_uri(cfg: dict) -> str:
     return f"sqlite:///{(Path(cfg['results']) / 'mlflow.db').resolve()}"
 
 
-def init_study(cfg: dict, out_json: str) -> dict:
+def init_study(cfg: dict, train_maps: list[str], out_json: str) -> dict:
     import mlflow
 
     uri = tracking_uri(cfg)
@@ -33,12 +33,8 @@ def init_study(cfg: dict, out_json: str) -> dict:
     exp_id = exp.experiment_id if exp else mlflow.create_experiment(name)
     with mlflow.start_run(experiment_id=exp_id, run_name="study") as run:
         mlflow.set_tag("krocktrav.role", "study")
-        mlflow.log_params(
-            {
-                "maps.train": ",".join(cfg["maps"]["train"]),
-                "maps.test": ",".join(cfg["maps"]["test"]),
-            }
-        )
+        # The study run does not depend on the test maps: adding one adds its own runs.
+        mlflow.log_param("maps.train", ",".join(train_maps))
     study = {"tracking_uri": uri, "experiment_id": exp_id, "study_run_id": run.info.run_id}
     write_json(out_json, study)
     return study

@@ -8,14 +8,17 @@ dataset card: card.json, card.md, advancement.png (histograms) and gallery.png.
 from __future__ import annotations
 
 import fnmatch
-import sys
+import logging
 import zlib
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .io import atomic_path, read_json, write_json, write_parquet
+from krocktrav.errors import DataError, MissingFileError
+from krocktrav.io import atomic_path, read_json, write_json, write_parquet
+
+log = logging.getLogger(__name__)
 
 GALLERY_PER_CLASS = 8
 # geometry.json keys that must agree between maps: one model reads every split.
@@ -39,9 +42,9 @@ def roles(
     train = [m for m in match(map_names, maps_cfg["train"]) if m not in val]
     overlap = set(test) & (set(train) | set(val))
     if overlap:
-        raise ValueError(f"maps {sorted(overlap)} match both maps.test and maps.train/validation")
+        raise DataError(f"maps {sorted(overlap)} match both maps.test and maps.train/validation")
     if validation_by == "maps" and not val:
-        raise ValueError("dataset.validation_by is 'maps' but maps.validation matches no map")
+        raise DataError("dataset.validation_by is 'maps' but maps.validation matches no map")
     return {"train": train, "validation": val, "test": test}
 
 
@@ -55,7 +58,7 @@ def _run_is_validation(df: pd.DataFrame, fraction: float, seed: int) -> np.ndarr
     keys = df["map"].astype(str) + "/" + df["seed"].astype(str) + "/" + df["episode"].astype(str)
     codes, uniques = pd.factorize(keys)
     if len(uniques) < 2:
-        raise ValueError(
+        raise DataError(
             f"dataset.validation_by 'runs' needs at least 2 training runs, got {len(uniques)}"
         )
     h = np.array([zlib.crc32(f"{seed}:{u}".encode()) for u in uniques], dtype=np.uint64)
@@ -68,13 +71,16 @@ def _run_is_validation(df: pd.DataFrame, fraction: float, seed: int) -> np.ndarr
 def _read_map(d: Path) -> tuple[pd.DataFrame, dict]:
     for f in ("samples.parquet", "geometry.json", "patches.npy"):
         if not (d / f).exists():
-            raise FileNotFoundError(f"patch folder {d} has no {f} (run `krocktrav patches` first)")
+            raise MissingFileError(f"patch folder {d} has no {f} (run `krocktrav patches` first)")
     s = pd.read_parquet(d / "samples.parquet")
     geo = read_json(d / "geometry.json")
     n = np.load(d / "patches.npy", mmap_mode="r").shape[0]
     if n != len(s):
-        raise ValueError(f"{d}: patches.npy has {n} patches but samples.parquet {len(s)} rows")
-    return s.assign(patch_dir=str(d), index=np.arange(len(s))), geo
+        raise DataError(f"{d}: patches.npy has {n} patches but samples.parquet {len(s)} rows")
+    if len(s) and (s["map"].astype(str) != d.name).any():
+        raise DataError(f"{d}: samples.parquet holds samples of another map than '{d.name}'")
+    # A split row points at patch `index` of its map's patches.npy; no paths are stored.
+    return s.assign(index=np.arange(len(s))), geo
 
 
 def _check_geometry(geos: dict[str, dict]) -> dict:
@@ -82,7 +88,7 @@ def _check_geometry(geos: dict[str, dict]) -> dict:
     for m, g in geos.items():
         diff = {k: (first.get(k), g.get(k)) for k in _SHARED_GEOMETRY if g.get(k) != first.get(k)}
         if diff:
-            raise ValueError(f"patch geometry of map {m} differs from {first_map}: {diff}")
+            raise DataError(f"patch geometry of map {m} differs from {first_map}: {diff}")
     return {k: first.get(k) for k in _SHARED_GEOMETRY}
 
 
@@ -113,48 +119,119 @@ def _map_stats(s: pd.DataFrame, geo: dict, role: str) -> dict:
     }
 
 
-def build(cfg: dict, patch_dirs: list[str], out_dir: str) -> dict:
-    """Write train / validation / test_<map> index tables and the dataset card."""
-    dcfg = cfg["dataset"]
+def _read_maps(patch_dirs: list[str]) -> tuple[dict[str, pd.DataFrame], dict[str, dict]]:
     if not patch_dirs:
-        raise ValueError("dataset: no patch folders given")
+        raise DataError("dataset: no patch folders given")
     by_map: dict[str, pd.DataFrame] = {}
     geos: dict[str, dict] = {}
     for d in patch_dirs:
         name = Path(d).name
         if name in by_map:
-            raise ValueError(f"dataset: map {name} given twice ({d})")
+            raise DataError(f"dataset: map {name} given twice ({d})")
         by_map[name], geos[name] = _read_map(Path(d))
-    shared = _check_geometry(geos)
-    r = roles(list(by_map), cfg["maps"], dcfg["validation_by"])
-    role_of = {m: role for role, ms in r.items() for m in ms}
-    unused = sorted(set(by_map) - set(role_of))
     empty = sorted(m for m, s in by_map.items() if s.empty)
     if empty:
-        raise ValueError(f"dataset: maps {empty} have no samples (see their geometry.json)")
+        raise DataError(f"dataset: maps {empty} have no samples (see their geometry.json)")
+    return by_map, geos
+
+
+def build(
+    cfg: dict,
+    train_maps: list[str],
+    validation_maps: list[str],
+    patch_dirs: list[str],
+    out_dir: str,
+) -> dict:
+    """Write the train and validation index tables from the training (and validation) maps,
+    and geometry.json, the patch geometry they share (every test set must match it).
+
+    With `dataset.validation_by` runs, `validation_maps` must be empty: whole runs of the
+    training maps are held out instead."""
+    dcfg = cfg["dataset"]
+    by_map, geos = _read_maps(patch_dirs)
+    shared = _check_geometry(geos)
+    r = {"train": list(train_maps), "validation": list(validation_maps)}
     if not r["train"]:
-        raise ValueError(f"dataset: no training map among {sorted(by_map)}")
-    out = Path(out_dir)
-    splits: dict[str, pd.DataFrame] = {}
+        raise DataError("dataset: no training map given")
+    if (dcfg["validation_by"] == "maps") != bool(r["validation"]):
+        raise DataError(
+            f"dataset: validation_by is '{dcfg['validation_by']}' but validation maps are "
+            f"{r['validation']} (validation maps go with validation_by 'maps' only)"
+        )
+    missing = sorted(set(r["train"] + r["validation"]) - set(by_map))
+    unused = sorted(set(by_map) - set(r["train"]) - set(r["validation"]))
+    if missing or unused:
+        raise DataError(
+            f"dataset: patch folders {sorted(by_map)} do not match the training and "
+            f"validation maps (missing {missing}, not used {unused})"
+        )
     train = pd.concat([by_map[m] for m in r["train"]], ignore_index=True)
     if dcfg["validation_by"] == "runs":
         is_val = _run_is_validation(train, dcfg["validation_fraction"], dcfg["seed"])
-        splits["train"] = train[~is_val]
-        splits["validation"] = train[is_val]
+        splits = {"train": train[~is_val], "validation": train[is_val]}
     else:
-        splits["train"] = train
-        splits["validation"] = pd.concat([by_map[m] for m in r["validation"]], ignore_index=True)
-    for m in r["test"]:
-        splits[f"test_{m}"] = by_map[m]
+        val = pd.concat([by_map[m] for m in r["validation"]], ignore_index=True)
+        splits = {"train": train, "validation": val}
     for name, s in splits.items():
         if s.empty:
-            raise ValueError(
+            raise DataError(
                 f"dataset split '{name}' is empty (maps {r}, validation by "
                 f"{dcfg['validation_by']}: too few runs for the fraction?)"
             )
+    out = Path(out_dir)
     for name, s in splits.items():
         write_parquet(out / f"{name}.parquet", s.reset_index(drop=True))
-    card = {
+    write_json(out / "geometry.json", shared)
+    log.info(
+        "dataset %s: %s",
+        out,
+        ", ".join(
+            f"{k} {len(v)} samples ({v['label'].mean():.3f} traversable)" for k, v in splits.items()
+        ),
+    )
+    return {"roles": r, "geometry": shared}
+
+
+def build_test_set(patch_dir: str, geometry_json: str, out_parquet: str) -> dict:
+    """The test set of one held-out map: its samples as an index table, after checking that
+    its patches have the geometry the model was trained on."""
+    d = Path(patch_dir)
+    (s, geo), shared = _read_map(d), read_json(geometry_json)
+    diff = {k: (shared.get(k), geo.get(k)) for k in _SHARED_GEOMETRY if geo.get(k) != shared.get(k)}
+    if diff:
+        raise DataError(
+            f"{d / 'geometry.json'}: patch geometry differs from the training set's "
+            f"{geometry_json}: {diff} (training, this map)"
+        )
+    if s.empty:
+        raise DataError(f"{d}: map '{d.name}' has no samples (see its geometry.json)")
+    write_parquet(out_parquet, s)
+    stats = _split_stats(s)
+    log.info("test set %s: %d samples, %d runs", d.name, stats["samples"], stats["runs"])
+    return stats
+
+
+def card(cfg: dict, split_parquets: list[str], patch_dirs: list[str], out_dir: str) -> dict:
+    """The dataset card of a study: card.json, card.md, advancement.png and gallery.png,
+    from its train / validation / test_<map> tables and every map's patch folder."""
+    dcfg = cfg["dataset"]
+    by_map, geos = _read_maps(patch_dirs)
+    shared = _check_geometry(geos)
+    splits = {Path(p).stem: pd.read_parquet(p) for p in split_parquets}
+    for need in ("train", "validation"):
+        if need not in splits:
+            raise DataError(f"dataset card: no {need}.parquet among {split_parquets}")
+    r = {
+        "train": sorted(splits["train"]["map"].astype(str).unique()),
+        "validation": sorted(
+            set(splits["validation"]["map"].astype(str)) - set(splits["train"]["map"].astype(str))
+        ),
+        "test": sorted(k.removeprefix("test_") for k in splits if k.startswith("test_")),
+    }
+    role_of = {m: role for role, ms in r.items() for m in ms}
+    unused = sorted(set(by_map) - set(role_of))
+    out = Path(out_dir)
+    c = {
         "roles": r,
         "unused_maps": unused,
         "validation_by": dcfg["validation_by"],
@@ -167,17 +244,12 @@ def build(cfg: dict, patch_dirs: list[str], out_dir: str) -> dict:
         "files": {"card_md": "card.md", "histogram": "advancement.png", "gallery": "gallery.png"},
     }
     _histograms(splits, shared["threshold_m"], out / "advancement.png")
-    _gallery(splits["train"], shared, out / "gallery.png", dcfg["seed"])
+    dirs = {Path(d).name: d for d in patch_dirs}
+    _gallery(splits["train"], dirs, shared, out / "gallery.png", dcfg["seed"])
     with atomic_path(out / "card.md") as tmp:
-        tmp.write_text(card_markdown(card))
-    write_json(out / "card.json", card)
-    print(
-        f"dataset {out}: "
-        + ", ".join(f"{k} {v['samples']}" for k, v in card["splits"].items())
-        + (f"; maps with no role, not used: {unused}" if unused else ""),
-        file=sys.stderr,
-    )
-    return card
+        tmp.write_text(card_markdown(c))
+    write_json(out / "card.json", c)
+    return c
 
 
 def card_markdown(card: dict) -> str:
@@ -268,7 +340,7 @@ def _histograms(splits: dict[str, pd.DataFrame], threshold: float, path: Path) -
     plt.close(fig)
 
 
-def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
+def _gallery(s: pd.DataFrame, dirs: dict[str, str], geo: dict, path: Path, seed: int) -> None:
     """GALLERY_PER_CLASS random examples of each class (rows), pose marked, robot moving right."""
     plt = _plt()
     rng = np.random.default_rng(seed)
@@ -285,7 +357,7 @@ def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
     for label in (1, 0):
         rows = np.flatnonzero(s["label"].to_numpy() == label)
         picks[label] = np.sort(rng.choice(rows, min(len(rows), GALLERY_PER_CLASS), replace=False))
-    patch_list = [PatchSet.from_frame(s).patches(picks[k]) for k in (1, 0)]
+    patch_list = [PatchSet(s, dirs).patches(picks[k]) for k in (1, 0)]
     lim = max([float(np.abs(p).max()) for p in patch_list if len(p)] + [0.05])
     for ax_row, label, patches in zip(axes, (1, 0), patch_list, strict=True):
         for j, ax in enumerate(ax_row):
@@ -315,25 +387,31 @@ def _gallery(s: pd.DataFrame, geo: dict, path: Path, seed: int) -> None:
 
 
 class PatchSet:
-    """Patches and labels of one split, gathered from the maps' memory-mapped arrays."""
+    """Patches and labels of one split, gathered from the maps' memory-mapped arrays.
 
-    def __init__(
-        self, split_parquet: str | Path | None = None, *, samples: pd.DataFrame | None = None
-    ):
-        self.samples = pd.read_parquet(split_parquet) if samples is None else samples
+    `samples` is a split table (or its Parquet file) whose rows name a `map` and an `index`
+    into that map's patches.npy; `patch_dirs` are the maps' patch folders (named after the
+    map), the files a rule declares as its inputs.
+    """
+
+    def __init__(self, samples: pd.DataFrame | str | Path, patch_dirs: dict[str, str] | list[str]):
+        if not isinstance(samples, pd.DataFrame):
+            samples = pd.read_parquet(samples)
+        self.samples = samples.reset_index(drop=True)
+        if not isinstance(patch_dirs, dict):
+            patch_dirs = {Path(d).name: str(d) for d in patch_dirs}
+        maps = sorted(self.samples["map"].astype(str).unique())
+        missing = [m for m in maps if m not in patch_dirs]
+        if missing:
+            raise DataError(f"patch sets: no patch folder given for maps {missing}")
         self._arrays = {
-            d: np.load(Path(d) / "patches.npy", mmap_mode="r")
-            for d in self.samples["patch_dir"].unique()
+            m: np.load(Path(patch_dirs[m]) / "patches.npy", mmap_mode="r") for m in maps
         }
         shapes = {a.shape[1:] for a in self._arrays.values()}
         if len(shapes) > 1:
-            raise ValueError(f"patch arrays of {list(self._arrays)} differ in shape: {shapes}")
+            raise DataError(f"patch arrays of {list(self._arrays)} differ in shape: {shapes}")
         self.shape = shapes.pop() if shapes else (0, 0)
         self.labels = self.samples["label"].to_numpy().astype(np.float32)
-
-    @classmethod
-    def from_frame(cls, samples: pd.DataFrame) -> PatchSet:
-        return cls(samples=samples.reset_index(drop=True))
 
     def __len__(self) -> int:
         return len(self.samples)
@@ -342,8 +420,8 @@ class PatchSet:
         s = self.samples if rows is None else self.samples.iloc[rows]
         out = np.empty((len(s), *self.shape), np.float32)
         index = s["index"].to_numpy()
-        for d, g in s.groupby("patch_dir", sort=False).indices.items():
+        for m, g in s.groupby(s["map"].astype(str), sort=False).indices.items():
             # Sorted reads from the memory map; g keeps the caller's order.
             order = np.argsort(index[g], kind="stable")
-            out[g[order]] = self._arrays[d][index[g][order]]
+            out[g[order]] = self._arrays[m][index[g][order]]
         return out

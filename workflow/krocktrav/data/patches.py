@@ -22,8 +22,9 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from .heightmap import Heightmap
-from .io import write_json, write_npy, write_parquet
+from krocktrav.errors import DataError, MissingFileError
+from krocktrav.io import write_json, write_npy, write_parquet
+from krocktrav.world.heightmap import Heightmap
 
 # A patch pixel is inside the map when its map coordinate lies in [0, n - 1] up to this
 # many pixels: points on the last sample must not flip to "outside" through rounding.
@@ -74,7 +75,7 @@ def geometry(robot_geometry: dict, calibration: dict, resolution_m: float) -> Pa
     behind = robot_geometry["length_m"] - robot_geometry["head_offset_m"]
     ahead = robot_geometry["head_offset_m"] + calibration["max_advancement_m"]
     if not (behind > 0 and ahead > 0 and resolution_m > 0):
-        raise ValueError(
+        raise DataError(
             f"patch geometry: behind {behind} m, ahead {ahead} m and resolution "
             f"{resolution_m} m must be > 0 (robot {robot_geometry}, calibration "
             f"max advancement {calibration['max_advancement_m']} m)"
@@ -94,10 +95,10 @@ def geometry(robot_geometry: dict, calibration: dict, resolution_m: float) -> Pa
 
 def _check_poses(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
     if not (len(x) == len(y) == len(yaw)):
-        raise ValueError(f"poses: x, y, yaw lengths differ ({len(x)}, {len(y)}, {len(yaw)})")
+        raise DataError(f"poses: x, y, yaw lengths differ ({len(x)}, {len(y)}, {len(yaw)})")
     bad = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(yaw))
     if bad.any():
-        raise ValueError(
+        raise DataError(
             f"poses: {int(bad.sum())} of {len(x)} have a NaN or infinite x, y or "
             f"yaw (first at index {int(np.argmax(bad))})"
         )
@@ -105,7 +106,7 @@ def _check_poses(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -
     off = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
     if off.any():
         i = int(np.argmax(off))
-        raise ValueError(
+        raise DataError(
             f"poses: {int(off.sum())} of {len(x)} lie outside the map "
             f"x [{xmin}, {xmax}], y [{ymin}, {ymax}] m (first: index {i} at "
             f"({x[i]:.3f}, {y[i]:.3f})); drop them first (patches.run counts them)"
@@ -234,7 +235,7 @@ def subsample(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
     samples closer to independent. A rate at or above the pose rate keeps every pose.
     """
     if not rate_hz > 0:
-        raise ValueError(f"patches.rate_hz must be > 0, got {rate_hz}")
+        raise DataError(f"patches.rate_hz must be > 0, got {rate_hz}")
     bins = np.floor(df["t"].to_numpy() * rate_hz + 1e-9).astype(np.int64)
     keys = [k for k in ("map", "seed", "episode") if k in df.columns]
     first = ~pd.DataFrame({**{k: df[k].to_numpy() for k in keys}, "bin": bins}).duplicated()
@@ -249,7 +250,7 @@ def threshold_m(patches_cfg: dict, calibration: dict) -> float:
     else:
         thr = float(patches_cfg["threshold_fraction"] * calibration["mean_advancement_m"])
     if thr >= calibration["max_advancement_m"]:
-        raise ValueError(
+        raise DataError(
             f"label threshold {thr:.3f} m >= the calibrated maximum flat-ground "
             f"advancement {calibration['max_advancement_m']:.3f} m over "
             f"{calibration['window_s']} s: no sample could be traversable"
@@ -261,7 +262,7 @@ def _read_runs(paths: list[str]) -> tuple[pd.DataFrame, list[str]]:
     frames, empty = [], []
     for p in paths:
         if not Path(p).exists():
-            raise FileNotFoundError(f"advancement table {p} does not exist")
+            raise MissingFileError(f"advancement table {p} does not exist")
         f = pd.read_parquet(p)
         (frames if len(f) else empty).append(f if len(f) else str(p))
     df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -279,20 +280,20 @@ def run(
     """Cut and label the patches of one map; returns what geometry.json holds.
 
     `robot_geometry` overrides the body measured from the URDF (tests)."""
-    from .advancement import load_calibration
+    from krocktrav.data.calibration import load_calibration
 
     pcfg = cfg["patches"]
     hm = Heightmap.load(heightmap_path)
     cal = load_calibration(calibration_path)
     if robot_geometry is None:
-        from .robot import body_geometry
+        from krocktrav.sim.robot import body_geometry
 
         robot_geometry = body_geometry(cfg["robot"]["urdf"])
     geo = geometry(robot_geometry, cal, pcfg["resolution_m"])
     thr = threshold_m(pcfg, cal)
     df, empty = _read_runs(advancement_parquets)
     if df.empty:
-        raise ValueError(
+        raise DataError(
             f"no clean poses in any of {advancement_parquets}: nothing to cut "
             f"(see the .drops.json beside them)"
         )
@@ -309,7 +310,7 @@ def run(
     }
     df = df[on_map].reset_index(drop=True)
     if df.empty:
-        raise ValueError(
+        raise DataError(
             f"{heightmap_path}: every pose is off the map or not finite "
             f"({skipped}); the advancement tables do not belong to this map?"
         )

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .heightmap import Heightmap
-from .io import atomic_path
+from krocktrav.io import atomic_path
+from krocktrav.world.heightmap import Heightmap
 
 
 def trajectories(
@@ -21,7 +21,7 @@ def trajectories(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .terrain import hillshade
+    from krocktrav.world.preview import hillshade
 
     hm = Heightmap.load(heightmap_path)
     frames = [pd.read_parquet(p) for p in advancement_parquets]

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .robot import PHYSICS_DT, Krock, configure_physics
+from krocktrav.sim.robot import PHYSICS_DT, Krock, configure_physics
 
 WIDTH, HEIGHT = 480, 320
 

@@ -2,38 +2,25 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
-from . import metrics
-from .dataset import PatchSet
-from .io import atomic_path, read_json, write_json
-from .tracking import open_study
-
-
-def select(cfg: dict, metrics_jsons: list[str], out_json: str) -> dict:
-    """The sweep point with the best validation AUC; test sets are not read here."""
-    points = [read_json(p) for p in metrics_jsons]
-    scored = [p for p in points if not math.isnan(p["val_auc"])]
-    if not scored:
-        raise ValueError(f"no sweep point has a validation AUC ({metrics_jsons})")
-    best = max(scored, key=lambda p: (p["val_auc"], -p["point"]))
-    chosen = {
-        "point": best["point"],
-        "val_auc": best["val_auc"],
-        "run_id": best["run_id"],
-        "model_path": best["model_path"],
-        "hyperparameters": best["hyperparameters"],
-        "candidates": {p["point"]: p["val_auc"] for p in points},
-    }
-    write_json(out_json, chosen)
-    return chosen
+from krocktrav.data.dataset import PatchSet
+from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.learn import metrics
+from krocktrav.learn.tracking import open_study
 
 
 def run(
-    cfg: dict, selected_json: str, dataset_dir: str, test_map: str, study_json: str, out_json: str
+    threads: int,
+    selected_json: str,
+    model_path: str,
+    test_parquet: str,
+    patch_dir: str,
+    study_json: str,
+    out_json: str,
+    roc_png: str,
 ) -> dict:
     """Evaluate the chosen model on one test map, log to its MLflow run, write JSON + ROC."""
     import matplotlib
@@ -43,15 +30,13 @@ def run(
     import mlflow
     import torch
 
-    from .train import load_model, predict
+    from krocktrav.learn.train import load_model, predict
 
-    torch.set_num_threads(cfg["train"]["threads"])
+    torch.set_num_threads(threads)
     chosen = read_json(selected_json)
-    split = Path(dataset_dir) / f"test_{test_map}.parquet"
-    if not split.exists():
-        raise FileNotFoundError(f"{split}: no test set for map '{test_map}'")
-    test = PatchSet(split)
-    probs = predict(load_model(chosen["model_path"]), test.patches())
+    test_map = Path(patch_dir).name
+    test = PatchSet(test_parquet, [patch_dir])
+    probs = predict(load_model(model_path), test.patches())
     m = metrics.summary(test.labels, probs)
     result = {"map": test_map, "point": chosen["point"], **m}
 
@@ -61,7 +46,6 @@ def run(
     ax.plot([0, 1], [0, 1], "k:", lw=0.8)
     ax.set(xlabel="false positive rate", ylabel="true positive rate", title=f"ROC {test_map}")
     ax.legend(loc="lower right")
-    roc_png = Path(out_json).with_suffix(".roc.png")
     with atomic_path(roc_png) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
     plt.close(fig)

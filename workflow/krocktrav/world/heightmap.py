@@ -15,7 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from .io import read_json, write_json, write_npy
+from krocktrav.errors import DataError, MissingFileError
+from krocktrav.io import read_json, write_json, write_npy
+
+# Generation refuses maps above this many samples (about 1.6 GB of float32 scratch space).
+MAX_GENERATED_SAMPLES = 50_000_000
 
 
 @dataclass
@@ -28,13 +32,13 @@ class Heightmap:
     def __post_init__(self) -> None:
         self.heights = np.asarray(self.heights, dtype=np.float32)
         if self.heights.ndim != 2 or min(self.heights.shape) < 2:
-            raise ValueError(
+            raise DataError(
                 f"heights must be a 2-D array of at least 2x2, got {self.heights.shape}"
             )
         if not np.isfinite(self.heights).all():
-            raise ValueError("heights contain NaN or infinite values")
+            raise DataError("heights contain NaN or infinite values")
         if not (self.resolution > 0):
-            raise ValueError(f"resolution must be > 0 m/px, got {self.resolution}")
+            raise DataError(f"resolution must be > 0 m/px, got {self.resolution}")
         self.resolution = float(self.resolution)
         self.origin = (float(self.origin[0]), float(self.origin[1]))
 
@@ -107,11 +111,11 @@ class Heightmap:
     def load(cls, npy_path: str | os.PathLike, mmap: bool = False) -> Heightmap:
         npy_path = Path(npy_path)
         if not npy_path.exists():
-            raise FileNotFoundError(f"heightmap {npy_path} does not exist")
+            raise MissingFileError(f"heightmap {npy_path} does not exist")
         info = read_json(sidecar(npy_path))
         heights = np.load(npy_path, mmap_mode="r" if mmap else None)
         if list(heights.shape) != info["shape"]:
-            raise ValueError(f"{npy_path}: shape {heights.shape} != {info['shape']} in its .json")
+            raise DataError(f"{npy_path}: shape {heights.shape} != {info['shape']} in its .json")
         return cls(heights, info["resolution_m"], tuple(info["origin_m"]), info.get("meta", {}))
 
 

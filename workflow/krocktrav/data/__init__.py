@@ -1,0 +1,1 @@
+"""From logs to labelled data: pose tables, advancement, calibration, patches, datasets."""

@@ -1,0 +1,105 @@
+"""Which package modules each CLI command runs: the `code` inputs of its workflow rule.
+
+Read from the source with `ast` (nothing is imported): the command's handler in cli.py,
+the package modules it imports, and everything those import in turn, module-level and
+inside functions (lazy imports included). Listing these files as a rule's inputs makes
+Snakemake rerun the rule when any of them changes (inputs are checksummed: touching a
+file is not editing it). cli.py itself is left out: it only parses arguments, and a
+changed command line is a changed shell command, which Snakemake tracks on its own.
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+from pathlib import Path
+
+PACKAGE = "krocktrav"
+ROOT = Path(__file__).resolve().parent
+
+
+def _module_file(name: str) -> Path | None:
+    """The file of a package module or subpackage named `krocktrav.a.b` (None if neither)."""
+    parts = name.split(".")[1:]
+    if not parts:
+        return ROOT / "__init__.py"
+    rel = Path(*parts)
+    for cand in (ROOT / rel.with_suffix(".py"), ROOT / rel / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def _imports(tree: ast.AST) -> set[str]:
+    """Package modules a syntax tree imports (`from krocktrav.x import y` may name module y)."""
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.split(".")[0] == PACKAGE}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            if node.module.split(".")[0] != PACKAGE:
+                continue
+            out.add(node.module)
+            out |= {
+                f"{node.module}.{a.name}"
+                for a in node.names
+                if _module_file(f"{node.module}.{a.name}")
+            }
+    return out
+
+
+def _with_parents(name: str) -> set[str]:
+    parts = name.split(".")
+    return {".".join(parts[:k]) for k in range(1, len(parts) + 1)}
+
+
+@functools.cache
+def _closure(module: str) -> frozenset[Path]:
+    seen: set[str] = set()
+    todo = list(_with_parents(module))
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        f = _module_file(name)
+        if f is None:
+            continue
+        for imp in _imports(ast.parse(f.read_text(), str(f))):
+            todo.extend(_with_parents(imp) - seen)
+    files = {_module_file(n) for n in seen}
+    return frozenset(f for f in files if f is not None and f.name != "cli.py")
+
+
+def _handlers() -> dict[str, ast.FunctionDef]:
+    """CLI command name -> its handler function in cli.py, from `cmd("name", _handler, ...)`."""
+    tree = ast.parse((ROOT / "cli.py").read_text())
+    funcs = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+    out = {}
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id == "cmd"
+            and len(node.args) >= 2
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[1], ast.Name)
+        ):
+            out[node.args[0].value] = funcs[node.args[1].id]
+    return out
+
+
+def commands() -> list[str]:
+    """Every CLI command."""
+    return sorted(_handlers())
+
+
+def command_modules(command: str) -> list[str]:
+    """Sorted paths of every package module that `krocktrav <command>` may run."""
+    handlers = _handlers()
+    if command not in handlers:
+        raise KeyError(f"krocktrav has no command '{command}'; it has {sorted(handlers)}")
+    files: set[Path] = set()
+    for module in _imports(handlers[command]):
+        files |= _closure(module)
+    return sorted(str(f) for f in files)

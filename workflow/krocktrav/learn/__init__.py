@@ -1,0 +1,1 @@
+"""Learning: models, training, selection on validation, evaluation on test maps, MLflow."""

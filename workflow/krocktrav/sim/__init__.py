@@ -1,0 +1,1 @@
+"""Simulation: the Krock robot and its gait in PyBullet, simulation jobs to MCAP, pictures."""

@@ -1,0 +1,15 @@
+"""The MCAP topics of a simulation log (docs/formats.md): the seam between sim and data."""
+
+POSE_TOPIC = "/krock/pose"
+JOINT_TOPIC = "/krock/joints"
+JOINT_SCHEMA = {
+    "title": "krocktrav.JointState",
+    "type": "object",
+    "properties": {
+        "episode": {"type": "integer"},
+        "t": {"type": "number", "description": "simulated seconds since the episode start"},
+        "name": {"type": "array", "items": {"type": "string"}},
+        "position": {"type": "array", "items": {"type": "number"}},
+        "velocity": {"type": "array", "items": {"type": "number"}},
+    },
+}

@@ -1,0 +1,1 @@
+"""Using a trained model: traversability maps, explanations, planning."""

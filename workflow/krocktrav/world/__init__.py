@@ -1,0 +1,1 @@
+"""Terrain: map specs, families, DEM import, the heightmap array, heightfields, previews."""

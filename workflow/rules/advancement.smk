@@ -1,0 +1,64 @@
+rule advancement:
+    input:
+        code=code("advancement"),
+        poses=f"{R}/poses/{{map}}/seed{{seed}}.parquet",
+        heights=f"{R}/terrain/{{map}}.npy",
+        meta=f"{R}/terrain/{{map}}.json",
+    output:
+        table=f"{R}/advancement/{{map}}/seed{{seed}}.parquet",
+        drops=f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
+    log:
+        f"{R}/logs/advancement/{{map}}/seed{{seed}}.log",
+    group:
+        "sim"
+    conda:
+        "../../envs/simulation.yaml"
+    params:
+        cfg=cfg("cleaning", "advancement"),
+    shell:
+        "krocktrav advancement --config {params.cfg} --logs {input.poses:q}"
+        " --heightmap {input.heights:q} --out {output.table:q} --drops {output.drops:q}"
+        " > {log:q} 2>&1"
+
+
+rule drops_summary:
+    input:
+        code=code("drops-summary"),
+        drops=expand(
+            f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
+            zip,
+            **ADVANCEMENT_JOBS,
+        ),
+    output:
+        f"{R}/advancement/drops_summary.csv",
+    log:
+        f"{R}/logs/drops_summary.log",
+    group:
+        "post"
+    conda:
+        "../../envs/simulation.yaml"
+    shell:
+        "krocktrav drops-summary --drops {input.drops:q} --out {output:q} > {log:q} 2>&1"
+
+
+rule trajectories:
+    input:
+        code=code("trajectories"),
+        heights=f"{R}/terrain/{{map}}.npy",
+        meta=f"{R}/terrain/{{map}}.json",
+        advancement=lambda w: expand(
+            f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
+        ),
+    output:
+        f"{R}/figures/trajectories/{{map}}.png",
+    log:
+        f"{R}/logs/trajectories/{{map}}.log",
+    group:
+        "sim"
+    conda:
+        "../../envs/terrain.yaml"
+    params:
+        window=config["advancement"]["window_s"],
+    shell:
+        "krocktrav trajectories --heightmap {input.heights:q} --advancement {input.advancement:q}"
+        " --window-s {params.window} --out {output:q} > {log:q} 2>&1"

@@ -1,0 +1,19 @@
+rule calibrate:
+    input:
+        code=code("calibrate"),
+        poses=expand(f"{R}/poses/{CAL}/seed{{seed}}.parquet", seed=seeds(CAL)),
+        heights=f"{R}/terrain/{CAL}.npy",
+        meta=f"{R}/terrain/{CAL}.json",
+    output:
+        f"{R}/calibration.json",
+    log:
+        f"{R}/logs/calibrate.log",
+    group:
+        "prep"
+    conda:
+        "../../envs/simulation.yaml"
+    params:
+        cfg=cfg("cleaning", "advancement"),
+    shell:
+        "krocktrav calibrate --config {params.cfg} --logs {input.poses:q}"
+        " --heightmap {input.heights:q} --out {output:q} > {log:q} 2>&1"
