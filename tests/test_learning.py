@@ -66,3 +66,31 @@ def test_training_learns_and_is_deterministic():
     assert best1 == best2
     for a, b in zip(m1.state_dict().values(), m2.state_dict().values(), strict=True):
         assert torch.equal(a, b)
+
+
+def test_weighted_auc_equals_sklearn_on_repeated_samples():
+    """Weights are repetitions: a weighted AUC equals the AUC of the samples repeated."""
+    rng = np.random.default_rng(3)
+    y = rng.random(300) < 0.4
+    s = np.round(rng.random(300), 2)  # ties included
+    w = rng.integers(0, 4, size=(5, 300))
+    got = metrics.weighted_auc(y, s, w)
+    for k in range(5):
+        rep = np.repeat(np.arange(300), w[k])
+        assert got[k] == pytest.approx(metrics.auc(y[rep], s[rep]), abs=1e-12)
+
+
+def test_bootstrap_over_runs_is_wider_than_over_samples_when_runs_are_alike_inside():
+    """Each run is all-easy or all-hard: resampling runs sees that spread, and the interval
+    holds the full-sample AUC."""
+    rng = np.random.default_rng(0)
+    runs = np.repeat(np.arange(40), 50)
+    hard = np.repeat(rng.random(40) < 0.5, 50)
+    y = rng.random(len(runs)) < 0.5
+    s = np.where(hard, rng.random(len(runs)), y + rng.normal(0, 0.3, len(runs)))
+    full = metrics.auc(y, s)
+    lo, hi = metrics.bootstrap_interval(y, s, runs, seed=1)
+    assert lo < full < hi
+    lo_s, hi_s = metrics.bootstrap_interval(y, s, np.arange(len(runs)), seed=1)
+    assert (hi - lo) > 1.5 * (hi_s - lo_s)
+    assert np.isnan(metrics.bootstrap_interval(y, s, np.zeros(len(runs)))[0])

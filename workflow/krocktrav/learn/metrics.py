@@ -1,39 +1,37 @@
-"""Binary classification metrics in numpy (no extra dependency for a few lines)."""
+"""Binary classification metrics: scikit-learn's, plus a bootstrap over runs for intervals.
+
+Samples of one run (map, seed, episode) are strongly correlated, so intervals come from a
+cluster bootstrap: runs are resampled with replacement, each run bringing all its samples.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+from sklearn import metrics as skm
 
 
 def auc(labels: np.ndarray, scores: np.ndarray) -> float:
-    """Area under the ROC curve by the rank-sum formula, ties averaged; NaN for one class."""
-    labels, scores = np.asarray(labels).astype(bool), np.asarray(scores, dtype=np.float64)
-    n_pos, n_neg = labels.sum(), (~labels).sum()
-    if n_pos == 0 or n_neg == 0:
+    """Area under the ROC curve (tied scores count half); NaN for a single class."""
+    labels = np.asarray(labels).astype(bool)
+    if labels.all() or not labels.any():
         return float("nan")
-    order = np.argsort(scores, kind="mergesort")
-    s = scores[order]
-    ranks = np.empty(len(s))
-    # Average ranks of tied scores.
-    _, first, counts = np.unique(s, return_index=True, return_counts=True)
-    avg = first + (counts + 1) / 2.0
-    ranks[order] = np.repeat(avg, counts)
-    return float((ranks[labels].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+    return float(skm.roc_auc_score(labels, np.asarray(scores, np.float64)))
 
 
 def roc_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    labels = np.asarray(labels).astype(bool)
-    order = np.argsort(-np.asarray(scores), kind="mergesort")
-    tp = np.concatenate([[0], np.cumsum(labels[order])])
-    fp = np.concatenate([[0], np.cumsum(~labels[order])])
-    return fp / max(1, fp[-1]), tp / max(1, tp[-1])
+    """False and true positive rates; tied scores are one point of the curve."""
+    fpr, tpr, _ = skm.roc_curve(np.asarray(labels).astype(bool), np.asarray(scores, np.float64))
+    return fpr, tpr
 
 
 def summary(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5) -> dict[str, float]:
     labels = np.asarray(labels).astype(bool)
     pred = np.asarray(probs) > threshold
-    tp, tn = int((pred & labels).sum()), int((~pred & ~labels).sum())
-    fp, fn = int((pred & ~labels).sum()), int((~pred & labels).sum())
+    tn, fp, fn, tp = (
+        int(v) for v in skm.confusion_matrix(labels, pred, labels=[False, True]).ravel()
+    )
     n = max(1, len(labels))
     return {
         "auc": auc(labels, probs),
@@ -47,3 +45,64 @@ def summary(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5) -> di
         "fn": fn,
         "samples": int(len(labels)),
     }
+
+
+def weighted_auc(labels: np.ndarray, scores: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """AUC of one or many weightings of the same samples: `weights` (n,) or (b, n) -> (b,).
+
+    One sort serves every weighting: per distinct score, the weight of negatives below it
+    plus half the tied ones, summed over the positives. NaN where a class has no weight.
+    """
+    labels = np.asarray(labels).astype(bool)
+    w = np.atleast_2d(np.asarray(weights, np.float64))
+    order = np.argsort(np.asarray(scores), kind="stable")
+    s = np.asarray(scores)[order]
+    starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
+    wo, lo = w[:, order], labels[order]
+    pos = np.add.reduceat(wo * lo, starts, axis=1)
+    neg = np.add.reduceat(wo * ~lo, starts, axis=1)
+    below = np.cumsum(neg, axis=1) - neg
+    num = (pos * (below + 0.5 * neg)).sum(axis=1)
+    den = pos.sum(axis=1) * neg.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / den, np.nan)
+
+
+def bootstrap_interval(
+    labels: np.ndarray,
+    scores: np.ndarray,
+    runs: np.ndarray,
+    stat: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = weighted_auc,
+    n_boot: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile interval of `stat` over a bootstrap of whole runs.
+
+    `runs` labels each sample with its run (any hashable values); `stat(labels, scores,
+    weights (b, n))` returns b values, weights being how often each sample's run was drawn.
+    """
+    _, run_idx = np.unique(np.asarray(runs), return_inverse=True)
+    n_runs = int(run_idx.max()) + 1 if len(run_idx) else 0
+    if n_runs < 2:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    counts = rng.multinomial(n_runs, np.full(n_runs, 1.0 / n_runs), size=n_boot)
+    values = np.asarray(stat(labels, scores, counts[:, run_idx]), np.float64)
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return float("nan"), float("nan")
+    a = (1 - level) / 2
+    lo, hi = np.quantile(values, [a, 1 - a])
+    return float(lo), float(hi)
+
+
+def run_ids(samples) -> np.ndarray:
+    """One label per sample naming its run (map, seed, episode) in a samples table."""
+    return (
+        samples["map"].astype(str)
+        + "/"
+        + samples["seed"].astype(str)
+        + "/"
+        + samples["episode"].astype(str)
+    ).to_numpy()
