@@ -122,6 +122,7 @@ def _train(a):
         a.train,
         a.validation,
         a.patches,
+        a.geometry,
         a.study,
         a.out_dir,
     )
@@ -252,6 +253,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--train", required=True, help="train.parquet")
     s.add_argument("--validation", required=True, help="validation.parquet")
     s.add_argument("--patches", nargs="+", required=True, help="patch folders of their maps")
+    s.add_argument("--geometry", required=True, help="the training set's geometry.json")
     s.add_argument("--study", required=True)
     s.add_argument("--out-dir", required=True)
 

@@ -107,7 +107,7 @@ def patch_files(maps):
         for k, f in (
             ("patches", "patches.npy"),
             ("samples", "samples.parquet"),
-            ("geometry", "geometry.json"),
+            ("patch_geometry", "geometry.json"),
         )
     }
 

@@ -23,6 +23,7 @@ rule train:
         code=code("train"),
         train=f"{R}/dataset/train.parquet",
         validation=f"{R}/dataset/validation.parquet",
+        train_geometry=f"{R}/dataset/geometry.json",
         study=f"{R}/mlflow/study.json",
     output:
         model=f"{R}/models/p{{point}}/model.pt",
@@ -48,6 +49,7 @@ rule train:
     shell:
         "{params.malloc} krocktrav train --hp {params.hp} --point {wildcards.point} --threads {threads}"
         " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
+        " --geometry {input.train_geometry:q}"
         " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"
 
 

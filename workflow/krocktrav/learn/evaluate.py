@@ -30,13 +30,15 @@ def run(
     import mlflow
     import torch
 
-    from krocktrav.learn.train import load_model, predict
+    from krocktrav.learn import predictor
 
     torch.set_num_threads(threads)
     chosen = read_json(selected_json)
     test_map = Path(patch_dir).name
     test = PatchSet(test_parquet, [patch_dir])
-    probs = predict(load_model(model_path), test.patches())
+    model = predictor.load(model_path)
+    model.check_geometry(read_json(Path(patch_dir) / "geometry.json"), patch_dir)
+    probs = model.predict(test.patches())
     m = metrics.summary(test.labels, probs)
     result = {"map": test_map, "point": chosen["point"], **m}
 

@@ -12,7 +12,7 @@ from torch import nn
 
 from krocktrav.data.dataset import PatchSet
 from krocktrav.errors import KrockError
-from krocktrav.io import atomic_path, write_json
+from krocktrav.io import atomic_path, read_json, write_json
 from krocktrav.learn import metrics, models
 from krocktrav.learn.tracking import open_study
 
@@ -96,6 +96,7 @@ def run(
     train_parquet: str,
     validation_parquet: str,
     patch_dirs: list[str],
+    geometry_json: str,
     study_json: str,
     out_dir: str,
 ) -> dict:
@@ -145,6 +146,8 @@ def run(
                     "pixels": int(x_train.shape[-1]),
                     "state_dict": model.state_dict(),
                     "hyperparameters": hp,
+                    # The patch geometry the model reads (learn.predictor.GEOMETRY_KEYS).
+                    "geometry": read_json(geometry_json),
                 },
                 tmp,
             )
@@ -158,10 +161,3 @@ def run(
         }
     write_json(out / "metrics.json", result)
     return result
-
-
-def load_model(path: str) -> nn.Module:
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    model = models.build(ckpt["model"], ckpt["pixels"]).to(memory_format=torch.channels_last)
-    model.load_state_dict(ckpt["state_dict"])
-    return model.eval()
