@@ -25,9 +25,9 @@ dataset:
   validation_by: runs
   validation_fraction: 0.1
 train:
-  model: microresnet
-  epochs: 5
+  epochs: 4
+  tail_epochs: 1
   batch_size: 128
   sweep:
-    - {lr: 0.001}
-    - {lr: 0.003}
+    - {model: [microresnet7_se, microresnet3, cnn], lr: [0.001, 0.003], seed: [0]}
+    - {model: [hog_rf], seed: [0]}

@@ -14,5 +14,9 @@ dependencies:
       - matplotlib==3.11.2
       - pyyaml==6.0.4
       - jsonschema==4.26.0
+      - scikit-learn==1.9.1
+      - scikit-image==0.26.0
+      - skops==0.16.0
+      - scipy==1.17.1
       # The package itself (its CLI is what every rule calls).
       - -e ..

@@ -37,8 +37,17 @@ def broken(path: str, value):
         ("simulation.seeds", [], "key 'simulation.seeds'"),
         ("advancement.window_s", 0, "key 'advancement.window_s'"),
         ("robot.gait", "sprint", "key 'robot.gait'"),
-        ("train.sweep", [{"lr": -0.1}], "key 'train.sweep.0.lr'"),
-        ("train.sweep", [{"learning_rate": 0.1}], "unknown key 'train.sweep.0.learning_rate'"),
+        (
+            "train.sweep",
+            [{"model": ["cnn"], "seed": [0], "lr": [-0.1]}],
+            "key 'train.sweep.0.lr.0'",
+        ),
+        (
+            "train.sweep",
+            [{"model": ["cnn"], "seed": [0], "learning_rate": [0.1]}],
+            "unknown key 'train.sweep.0.learning_rate'",
+        ),
+        ("train.sweep", [{"model": ["microresnt"], "seed": [0]}], "key 'train.sweep.0.model.0'"),
         ("patches.threshold_fraction", 1.5, "key 'patches.threshold_fraction'"),
         ("dataset.validation_by", "luck", "key 'dataset.validation_by'"),
     ],
@@ -61,7 +70,8 @@ def test_defaults_filled_and_sweep_points():
     assert cfg["advancement"]["window_s"] == 2.0
     assert cfg["robot"]["gait"] == "normal"
     points = sweep_points(cfg)
-    assert [p["lr"] for p in points] == [0.001, 0.003]
+    assert [p["model"] for p in points] == ["cnn", "cnn", "microresnet3", "microresnet3", "hog_rf"]
+    assert [p["seed"] for p in points] == [0, 1, 0, 1, 0]
     assert all(p["epochs"] == SMALL["train"]["epochs"] for p in points)
 
 

@@ -1,13 +1,20 @@
-"""Metrics, dataset roles, models and a deterministic training loop on CPU."""
+"""Metrics, models, the baseline, training, calibration, the sweep and selection."""
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import copy
 
-from krocktrav.data.dataset import roles
-from krocktrav.learn import metrics, models
-from krocktrav.learn.train import fit
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from conftest import ROOT
+from krocktrav import config as kconfig
+from krocktrav.data.dataset import PatchSet, roles
+from krocktrav.learn import baseline, calibrate, metrics, models, predictor, select, train
+
+SMALL = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())
 
 
 def test_auc_equals_pairwise_definition():
@@ -24,6 +31,7 @@ def test_summary_confusion():
     m = metrics.summary(np.array([1, 1, 0, 0]), np.array([0.9, 0.2, 0.7, 0.1]))
     assert (m["tp"], m["fn"], m["fp"], m["tn"]) == (1, 1, 1, 1)
     assert m["precision"] == 0.5 and m["recall"] == 0.5 and m["accuracy"] == 0.5
+    assert m["f1"] == 0.5
 
 
 def test_roles_keep_test_maps_out_of_training():
@@ -36,20 +44,64 @@ def test_roles_keep_test_maps_out_of_training():
         roles(names, {"train": ["train_*"], "test": ["train_a"]})
 
 
+def test_schema_model_names_equal_the_registry():
+    schema = yaml.safe_load(kconfig.SCHEMA.read_text())
+    assert set(schema["$defs"]["model"]["enum"]) == set(models.REGISTRY) | {baseline.NAME}
+    grid = schema["properties"]["train"]["properties"]["sweep"]["items"]["properties"]
+    assert set(grid) == set(kconfig.GRID_AXES)
+
+
 @pytest.mark.parametrize("name", sorted(models.REGISTRY))
-def test_models_give_one_logit_per_patch(name):
-    m = models.build(name, 61)
-    assert m(models.to_input(np.zeros((3, 61, 61), np.float32))).shape == (3,)
-    with pytest.raises(ValueError, match="train.model"):
-        models.build("resnet9000", 61)
+def test_networks_give_one_logit_per_patch_and_features(name):
+    m = models.build(name, 65).eval()
+    x = models.to_input(np.zeros((3, 65, 65), np.float32))
+    assert m(x).shape == (3,)
+    assert m.features(x).ndim == 4  # the last conv feature map, for Grad-CAM
+    with pytest.raises(ValueError, match="resnet9000"):
+        models.build("resnet9000", 65)
 
 
-def _toy(n, rng):
+def test_microresnet_family_differs_in_stem_and_se():
+    p = {n: models.parameters(models.build(n, 65)) for n in models.REGISTRY if "micro" in n}
+    assert p["microresnet7_se"] > p["microresnet7"] > p["microresnet3"]
+    assert p["microresnet7_se"] - p["microresnet7"] == p["microresnet3_se"] - p["microresnet3"]
+
+
+def test_hog_equals_scikit_image():
+    from skimage.feature import hog
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(0, 0.05, (40, 65, 65)).astype(np.float32)
+    x[:10] = np.round(x[:10], 1)  # flat areas, zero gradients, ties
+    x[10, :, 30:] += 0.2  # a wall
+    ref = np.stack(
+        [hog(p, orientations=9, pixels_per_cell=(16, 16), cells_per_block=(2, 2)) for p in x]
+    )
+    got = baseline.hog_features(x, 16, 9)
+    assert got.shape == (40, 324)  # the wheeled-robot paper's 324 features
+    np.testing.assert_allclose(got, ref, atol=1e-6)
+
+
+def _toy(n, rng, p=33):
     """Patches with a wall ahead are not traversable; flat ones are."""
-    x = rng.normal(0, 0.01, (n, 33, 33)).astype(np.float32)
+    x = rng.normal(0, 0.01, (n, p, p)).astype(np.float32)
     y = (rng.random(n) < 0.5).astype(np.float32)
     x[y == 0, :, 24:27] += 0.3
     return x, y
+
+
+HP = {
+    "epochs": 3,
+    "tail_epochs": 1,
+    "tail_lr_factor": 0.01,
+    "batch_size": 32,
+    "lr": 3e-3,
+    "weight_decay": 0.0,
+    "seed": 0,
+    "patience": None,
+    "augment": {"mirror": True, "noise_m": 0.002, "dropout_p": 0.3, "dropout_px": 6},
+    "baseline": {"trees": 20, "min_samples_leaf": 1, "cell_px": 8, "orientations": 9},
+}
 
 
 def test_training_learns_and_is_deterministic():
@@ -59,13 +111,73 @@ def test_training_learns_and_is_deterministic():
     rng = np.random.default_rng(0)
     xt, yt = _toy(256, rng)
     xv, yv = _toy(128, rng)
-    hp = {"model": "cnn", "epochs": 3, "batch_size": 32, "lr": 3e-3, "weight_decay": 0.0, "seed": 0}
-    m1, best1 = fit(hp, xt, yt, xv, yv)
-    m2, best2 = fit(hp, xt, yt, xv, yv)
+    hp = {**HP, "model": "cnn"}
+    m1, best1, logits1 = train.fit(hp, xt, yt, xv, yv)
+    m2, best2, logits2 = train.fit(hp, xt, yt, xv, yv)
     assert best1["val_auc"] > 0.95
-    assert best1 == best2
+    assert best1 == best2 and best1["epochs_run"] == 4
+    np.testing.assert_array_equal(logits1, logits2)
     for a, b in zip(m1.state_dict().values(), m2.state_dict().values(), strict=True):
         assert torch.equal(a, b)
+
+
+def test_early_stopping_keeps_the_best_epoch():
+    rng = np.random.default_rng(1)
+    xt, yt = _toy(64, rng)
+    xv, yv = _toy(64, rng)
+    yv = rng.permutation(yv)  # validation unrelated to the patches: no epoch is better
+    hp = {**HP, "model": "cnn", "epochs": 6, "tail_epochs": 2, "patience": 1, "lr": 1e-6}
+    _, best, _ = train.fit(hp, xt, yt, xv, yv)
+    assert best["epochs_run"] < 8
+    assert best["epochs_run"] == best["epoch"] + 2  # stopped one epoch after the best
+
+
+def test_augmentation_mirror_noise_dropout():
+    rng = np.random.default_rng(0)
+    x = rng.normal(0, 1, (200, 20, 20)).astype(np.float32)
+    off = {"mirror": False, "noise_m": 0.0, "dropout_p": 0.0, "dropout_px": 5}
+    np.testing.assert_array_equal(train.augment(x, off, rng), x)
+    m = train.augment(x, {**off, "mirror": True}, np.random.default_rng(1))
+    flipped = [np.array_equal(a, b[::-1]) for a, b in zip(m, x, strict=True)]
+    same = [np.array_equal(a, b) for a, b in zip(m, x, strict=True)]
+    assert all(f or s for f, s in zip(flipped, same, strict=True)) and 60 < sum(flipped) < 140
+    d = train.augment(x, {**off, "dropout_p": 1.0}, np.random.default_rng(2))
+    assert ((d == 0) & (x != 0)).sum(axis=(1, 2)).min() == 25  # one 5x5 square per patch
+    n = train.augment(x, {**off, "noise_m": 0.1}, np.random.default_rng(3))
+    assert 0.09 < float(np.std(n - x)) < 0.11
+
+
+def test_temperature_scaling_fixes_overconfidence_and_keeps_ranking():
+    rng = np.random.default_rng(0)
+    z = rng.normal(0, 2, 5000)
+    y = (rng.random(5000) < 1 / (1 + np.exp(-z))).astype(np.float32)
+    over = 4 * z  # four times too confident
+    t = calibrate.fit_temperature(over, y)
+    assert t == pytest.approx(4, rel=0.15)
+    before = calibrate.ece(predictor.sigmoid(over), y)
+    after = calibrate.ece(predictor.sigmoid(over / t), y)
+    assert after < before / 3
+    assert metrics.auc(y, predictor.sigmoid(over / t)) == pytest.approx(metrics.auc(y, over))
+    assert calibrate.fit_temperature(over, np.ones(5000)) == 1.0
+
+
+def test_ece_of_perfect_and_constant_predictions():
+    y = np.array([0, 1] * 500)
+    assert calibrate.ece(np.full(1000, 0.5), y) == pytest.approx(0.0)
+    assert calibrate.ece(np.full(1000, 0.9), y) == pytest.approx(0.4)
+
+
+def test_weighted_average_precision_equals_sklearn_on_repeated_samples():
+    from sklearn.metrics import average_precision_score
+
+    rng = np.random.default_rng(3)
+    y = rng.random(300) < 0.4
+    s = np.round(rng.random(300), 2)
+    w = rng.integers(0, 4, size=(5, 300))
+    got = metrics.weighted_average_precision(y, s, w)
+    for k in range(5):
+        rep = np.repeat(np.arange(300), w[k])
+        assert got[k] == pytest.approx(average_precision_score(y[rep], s[rep]), abs=1e-12)
 
 
 def test_weighted_auc_equals_sklearn_on_repeated_samples():
@@ -94,3 +206,152 @@ def test_bootstrap_over_runs_is_wider_than_over_samples_when_runs_are_alike_insi
     lo_s, hi_s = metrics.bootstrap_interval(y, s, np.arange(len(runs)), seed=1)
     assert (hi - lo) > 1.5 * (hi_s - lo_s)
     assert np.isnan(metrics.bootstrap_interval(y, s, np.zeros(len(runs)))[0])
+
+
+def _patch_dir(root, name, x, y, runs_of=16):
+    d = root / "patches" / name
+    d.mkdir(parents=True)
+    np.save(d / "patches.npy", x)
+    n = len(x)
+    s = pd.DataFrame(
+        {
+            "map": name,
+            "seed": 0,
+            "episode": np.arange(n) // runs_of,
+            "t": np.arange(n) % runs_of * 0.1,
+            "index": np.arange(n),
+            "label": y.astype(np.int8),
+        }
+    )
+    return d, s
+
+
+@pytest.mark.parametrize("name", ["cnn", "hog_rf"])
+def test_model_file_round_trip_through_the_predictor(tmp_path, name):
+    """Every model, the baseline included, is written and read back through one interface
+    with its calibration and geometry; the file loads with weights_only=True."""
+    import torch
+
+    rng = np.random.default_rng(0)
+    x, y = _toy(300, rng)
+    d, s = _patch_dir(tmp_path, "toy", x, y)
+    tr, va = PatchSet(s.iloc[:200], [d]), PatchSet(s.iloc[200:], [d])
+    geo = {"pixels": 33, "resolution_m": 0.02}
+    hp = {**HP, "model": name}
+    result, model = train.train_model(hp, 1, "cpu", tr, va, geo, tmp_path / "m/model.pt")
+    again = predictor.load(tmp_path / "m/model.pt")
+    assert again.name == name and again.geometry == geo
+    assert again.temperature == pytest.approx(result["temperature"]) != 1.0
+    p = again.predict(x[200:])
+    np.testing.assert_allclose(p, model.predict(x[200:]))
+    assert metrics.auc(y[200:], p) == pytest.approx(result["val_auc"])
+    assert result["val_ece_after"] <= result["val_ece_before"] + 1e-9
+    torch.load(tmp_path / "m/model.pt", weights_only=True)
+    with pytest.raises(ValueError, match="geometry"):
+        again.check_geometry({"pixels": 65}, "elsewhere")
+
+
+def test_a_broken_model_file_is_named(tmp_path):
+    bad = tmp_path / "model.pt"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="model.pt"):
+        predictor.load(bad)
+    with pytest.raises(ValueError, match="does not exist"):
+        predictor.load(tmp_path / "none.pt")
+
+
+def test_subsample_keeps_whole_runs_nested_and_seeded():
+    s = pd.DataFrame({"map": "a", "seed": 0, "episode": np.repeat(np.arange(50), 4)})
+    ten = train.subsample_runs(s, 0.1, 0)
+    thirty = train.subsample_runs(s, 0.3, 0)
+    assert ten["episode"].nunique() == 5 and thirty["episode"].nunique() == 15
+    assert (ten.groupby("episode").size() == 4).all()  # whole runs
+    assert set(ten["episode"]) <= set(thirty["episode"])  # nested
+    assert ten.equals(train.subsample_runs(s, 0.1, 0))
+    assert not ten.equals(train.subsample_runs(s, 0.1, 1))
+
+
+def test_sweep_grid_expands_in_order_and_counts_the_baseline_once():
+    cfg = copy.deepcopy(SMALL)
+    cfg["train"]["sweep"] = [
+        {"model": ["cnn", "hog_rf"], "lr": [1e-3, 3e-3], "seed": [0, 1]},
+        {"model": ["hog_rf"], "seed": [0]},  # already there
+    ]
+    points = kconfig.sweep_points(kconfig.validate(cfg))
+    got = [(p["model"], p["lr"], p["seed"]) for p in points]
+    assert got == [
+        ("cnn", 1e-3, 0),
+        ("cnn", 1e-3, 1),
+        ("cnn", 3e-3, 0),
+        ("cnn", 3e-3, 1),
+        ("hog_rf", 1e-3, 0),
+        ("hog_rf", 1e-3, 1),
+    ]
+    assert all(set(p) == set(train.HYPERPARAMETERS) for p in points)
+
+
+@pytest.mark.parametrize(
+    "sweep, expected",
+    [
+        ([{"model": ["resnet999"], "seed": [0]}], "key 'train.sweep.0.model.0'"),
+        ([], "key 'train.sweep'"),
+        ([{"model": ["cnn"], "lr": [], "seed": [0]}], "key 'train.sweep.0.lr'"),
+        ([{"model": ["cnn"], "lr": [0.1]}], "'seed' is a required property"),
+        ([{"lr": [0.1], "seed": [0]}], "'model' is a required property"),
+        ([{"model": ["cnn"], "seed": [0], "momentum": [0.9]}], "train.sweep.0.momentum"),
+    ],
+)
+def test_bad_sweeps_are_rejected_naming_the_key(sweep, expected):
+    cfg = copy.deepcopy(SMALL)
+    cfg["train"]["sweep"] = sweep
+    with pytest.raises(kconfig.ConfigError, match=expected.replace(".", r"\.")):
+        kconfig.validate(cfg)
+
+
+def test_unknown_augmentation_is_rejected_naming_the_key():
+    cfg = copy.deepcopy(SMALL)
+    cfg["train"]["augment"] = {"blur": 1.0}
+    with pytest.raises(kconfig.ConfigError, match=r"unknown key 'train\.augment\.blur'"):
+        kconfig.validate(cfg)
+
+
+def _point(name, model, seed, auc, lr=1e-3):
+    hp = {**HP, "model": model, "seed": seed, "lr": lr}
+    return {"name": name, "hyperparameters": hp, "val_auc": auc}
+
+
+def test_selection_by_mean_over_seeds_and_a_tie_is_called_a_tie():
+    points = [
+        _point("p0", "cnn", 0, 0.90),
+        _point("p1", "cnn", 1, 0.94),  # best single point, worse configuration
+        _point("p2", "microresnet3", 0, 0.925),
+        _point("p3", "microresnet3", 1, 0.93),
+        _point("p4", "hog_rf", 0, 0.80),
+    ]
+    configs = select.configurations(points)
+    assert [c["points"] for c in configs] == [["p2", "p3"], ["p0", "p1"], ["p4"]]
+    v = select.verdict(configs)
+    assert v["gap"] == pytest.approx(0.0075) and v["seed_spread"] == pytest.approx(0.04)
+    assert v["tie"] is True and "tie" in v["note"]
+    points[0]["val_auc"] = 0.70
+    points[1]["val_auc"] = 0.71
+    assert select.verdict(select.configurations(points))["tie"] is False
+
+
+def test_select_writes_relative_paths_and_copies_the_best_seed(tmp_path):
+    from krocktrav.io import read_json, write_json
+
+    points = [_point("p0", "cnn", 0, 0.9), _point("p1", "cnn", 1, 0.95)]
+    files, models_ = [], []
+    for p in points:
+        write_json(tmp_path / f"models/{p['name']}/metrics.json", p)
+        (tmp_path / f"models/{p['name']}/model.pt").write_bytes(p["name"].encode())
+        files.append(str(tmp_path / f"models/{p['name']}/metrics.json"))
+        models_.append(str(tmp_path / f"models/{p['name']}/model.pt"))
+    out = tmp_path / "models/selected.json"
+    select.select(files, models_, out, tmp_path / "models/selected/model.pt", tmp_path / "s.csv")
+    chosen = read_json(out)
+    assert chosen["point"] == "p1" and chosen["model"] == "models/selected/model.pt"
+    assert (tmp_path / "models/selected/model.pt").read_bytes() == b"p1"
+    assert "seed spread" in chosen["note"]
+    assert pd.read_csv(tmp_path / "s.csv")["point"].tolist() == ["p0", "p1"]

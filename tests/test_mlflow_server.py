@@ -52,6 +52,7 @@ def _tiny_dataset(root: Path) -> Path:
     )
     out = root / "dataset"
     out.mkdir()
+    (out / "geometry.json").write_text(json.dumps({"pixels": 33, "resolution_m": 0.02}))
     rows.iloc[:256].to_parquet(out / "train.parquet")
     rows.iloc[256:].reset_index(drop=True).to_parquet(out / "validation.parquet")
     return out
@@ -90,10 +91,7 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
     env.pop("MLFLOW_TRACKING_URI", None)
 
     # The study, once upstream (rule mlflow_init), with the server as the one tracking URI.
-    cfg = {
-        "mlflow": {"tracking_uri": uri, "experiment": "server-test"},
-        "results": str(tmp_path / "results"),
-    }
+    cfg = {"mlflow": {"tracking_uri": uri, "experiment": "server-test"}}
     study = tmp_path / "results/mlflow/study.json"
     subprocess.run(
         [KROCKTRAV, "mlflow-init", "--config", json.dumps(cfg), "--train-maps", "toy"]
@@ -110,14 +108,12 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
     t0 = time.monotonic()
     jobs = []
     for point, lr in enumerate((1e-3, 3e-3)):
-        hp = {
-            "model": "cnn",
-            "epochs": 2,
-            "batch_size": 32,
-            "lr": lr,
-            "weight_decay": 0.0,
-            "seed": point,
-        }
+        from krocktrav import config as kconfig
+
+        base = kconfig.validate({"maps": {"train": ["toy"], "test": ["none"]}})
+        base["train"] |= {"epochs": 2, "tail_epochs": 0, "batch_size": 32}
+        base["train"]["sweep"] = [{"model": ["cnn"], "lr": [lr], "seed": [point]}]
+        (hp,) = kconfig.sweep_points(base)
         out_dir = tmp_path / f"results/models/p{point}"
         jobs.append(
             subprocess.Popen(
@@ -126,8 +122,8 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
                     "train",
                     "--hp",
                     json.dumps(hp),
-                    "--point",
-                    str(point),
+                    "--name",
+                    f"p{point}",
                     "--threads",
                     "1",
                     "--train",
@@ -136,6 +132,8 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
                     str(dataset / "validation.parquet"),
                     "--patches",
                     str(dataset.parent / "patches/toy"),
+                    "--geometry",
+                    str(dataset / "geometry.json"),
                     "--study",
                     str(study),
                     "--out-dir",
@@ -159,7 +157,7 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
     info = json.loads(study.read_text())
     runs = mlflow.search_runs([info["experiment_id"]], output_format="list")
     points = {
-        r.data.params["point"]: r
+        r.data.tags["krocktrav.name"].removeprefix("p"): r
         for r in runs
         if r.data.tags.get("krocktrav.role") == "sweep-point"
     }
@@ -173,8 +171,11 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
         assert len(client.get_metric_history(run.info.run_id, "val_auc")) == 2  # per epoch
         # The model went through the server into its artifact folder.
         assert run.info.artifact_uri.startswith("mlflow-artifacts:")
-        assert [a.path for a in client.list_artifacts(run.info.run_id)] == ["model.pt"]
-        stored = list((server_dir / "artifacts").rglob(f"{run.info.run_id}/**/model.pt"))
+        (logged,) = client.search_logged_models(
+            [info["experiment_id"]], filter_string=f"source_run_id = '{run.info.run_id}'"
+        )
+        assert logged.model_id == metrics["model_id"]
+        stored = list((server_dir / "artifacts").rglob(f"{logged.model_id}/**/MLmodel"))
         assert len(stored) == 1 and stored[0].stat().st_size > 0
     # Nothing fell back to a local store in the jobs' folder.
     assert not (work / "mlflow.db").exists() and not (work / "mlruns").exists()

@@ -52,27 +52,91 @@ def test_parquet_has_documented_columns(small_study):
     assert (adv["t"] >= 1.0).all()  # the settle period is cleaned away
 
 
-def test_mlflow_store_holds_test_auc(small_study):
+def test_mlflow_store_as_its_users_expect(small_study):
+    """Training view, one study run with its sweep points, logged models with signatures,
+    datasets as inputs, the selected model registered, evaluation in runs of its own, every
+    artifact under the results folder."""
     import mlflow
+    from mlflow import MlflowClient
 
-    db = small_study / "results/small/mlflow.db"
-    assert db.exists()
-    mlflow.set_tracking_uri(f"sqlite:///{db}")
-    exp = mlflow.get_experiment_by_name("krock-traversability")
+    res = small_study / "results/small"
+    study = json.loads((res / "mlflow/study.json").read_text())
+    assert study["tracking_uri"] is None  # the store is found beside study.json
+    mlflow.set_tracking_uri(f"sqlite:///{res / 'mlflow.db'}")
+    client = MlflowClient()
+    exp = client.get_experiment(study["experiment_id"])
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"
+    assert exp.artifact_location == (res / "mlartifacts").resolve().as_uri()
     runs = mlflow.search_runs([exp.experiment_id], output_format="list")
-    selected = json.loads((small_study / "results/small/models/selected.json").read_text())
-    by_id = {r.info.run_id: r for r in runs}
-    auc = by_id[selected["run_id"]].data.metrics["test_auc_small_test"]
-    evaluation = json.loads((small_study / "results/small/evaluation/small_test.json").read_text())
-    assert auc == pytest.approx(evaluation["auc"]) and 0.0 <= auc <= 1.0
-    # One child run per sweep point, under the study run, which holds the mean test AUC.
-    points = [r for r in runs if r.data.tags.get("krocktrav.role") == "sweep-point"]
-    assert len(points) == 2
-    study = json.loads((small_study / "results/small/mlflow/study.json").read_text())
-    assert all(p.data.tags["mlflow.parentRunId"] == study["study_run_id"] for p in points)
-    summary = pd.read_csv(small_study / "results/small/evaluation/summary.csv")
-    assert summary["map"].tolist() == ["small_test"]
-    assert by_id[study["study_run_id"]].data.metrics["test_auc_mean"] == pytest.approx(auc)
+    by_role = {}
+    for r in runs:
+        by_role.setdefault(r.data.tags.get("krocktrav.role"), []).append(r)
+    assert len(by_role["study"]) == 1
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == study["study_run_id"]]
+    assert {r.data.tags["krocktrav.role"] for r in children} == {
+        "sweep-point",
+        "learning-curve",
+        "selection",
+        "evaluation",
+        "evaluation-summary",
+    }
+    points = by_role["sweep-point"]
+    assert sorted(r.data.tags["krocktrav.name"] for r in points) == ["p0", "p1", "p2", "p3", "p4"]
+    selected = json.loads((res / "models/selected.json").read_text())
+    for r in points:
+        assert r.info.status == "FINISHED" and "best_val_auc" in r.data.metrics
+        assert not any(k.startswith("test_") for k in r.data.metrics)  # training runs stay
+        assert {i.dataset.name for i in r.inputs.dataset_inputs} == {"train", "validation"}
+        assert "krocktrav.code_sha256" in r.data.tags
+        assert r.info.artifact_uri.startswith((res / "mlartifacts").resolve().as_uri())
+    # Every point's model in MLflow's own flavour, with a signature; the selected registered.
+    logged = client.search_logged_models([exp.experiment_id])
+    flavours = {}
+    for m in logged:
+        model = mlflow.models.get_model_info(m.model_uri)
+        assert model.signature is not None
+        flavours[m.source_run_id] = set(model.flavors)
+    assert len(flavours) == 6  # 5 points and the learning-curve model
+    baseline = next(r for r in points if r.data.tags["krocktrav.model"] == "hog_rf")
+    assert "sklearn" in flavours[baseline.info.run_id]
+    assert all("pytorch" in f for rid, f in flavours.items() if rid != baseline.info.run_id)
+    version = client.get_model_version(study["registered_model"], selected["registered"]["version"])
+    assert version.model_id == selected["model_id"]
+    # The evaluation run of the test map holds the selected model's test metrics.
+    (ev,) = by_role["evaluation"]
+    evaluation = json.loads((res / "evaluation/small_test.json").read_text())
+    assert ev.data.metrics["test_auc"] == pytest.approx(evaluation["auc"])
+    assert evaluation["models"][selected["point"]]["selected"]
+    (summary_run,) = by_role["evaluation-summary"]
+    summary = json.loads((res / "evaluation/summary.json").read_text())
+    assert summary_run.data.metrics["test_auc_mean"] == pytest.approx(summary["test_auc_mean"])
+    assert not (small_study / "mlruns").exists()
+
+
+def test_evaluation_tables_and_predictions(small_study):
+    """Every model on the test map, predictions to recompute any figure, the learning curve."""
+    from krocktrav.learn import metrics
+
+    res = small_study / "results/small"
+    evaluation = json.loads((res / "evaluation/small_test.json").read_text())
+    assert set(evaluation["models"]) == {"p0", "p1", "p2", "p3", "p4", "lc30"}
+    preds = pd.read_parquet(res / "evaluation/small_test.predictions.parquet")
+    assert {"map", "index", "seed", "episode", "probability", "label", "model"} <= set(preds)
+    for name, m in evaluation["models"].items():
+        g = preds[preds["model"] == name]
+        assert len(g) == evaluation["samples"]
+        assert metrics.auc(g["label"], g["probability"]) == pytest.approx(m["auc"], nan_ok=True)
+        for k in ("average_precision", "f1", "ece", "ece_before", "auc_lo", "auc_hi", "tp"):
+            assert k in m
+    table = pd.read_csv(res / "evaluation/models.csv")
+    assert len(table) == 6 and table["selected"].sum() == 1
+    assert {"val_auc", "test_auc_mean", "test_auc_mean_lo", "test_maps_in_mean"} <= set(table)
+    curve = pd.read_csv(res / "evaluation/learning_curve.csv")
+    assert curve["fraction"].tolist() == [0.3, 1.0]
+    assert curve["train_samples"].iloc[0] < curve["train_samples"].iloc[1]
+    assert (res / "evaluation/learning_curve.png").stat().st_size > 0
+    log = (res / "logs/train/p0.log").read_text()
+    assert log.count("val AUC") >= 3 and "samples/s" in log  # one line per epoch
 
 
 def _planned(out: str) -> dict[str, int]:
@@ -107,8 +171,22 @@ def test_completed_study_plans_nothing(rerun_copy):
 
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"train": {"epochs": 3}})
-    assert set(planned) == {"train", "select", "evaluate", "evaluation_summary", "all"}, planned
-    assert planned["train"] == 2
+    assert set(planned) == {
+        "train",
+        "select",
+        "learning_curve",
+        "evaluate",
+        "evaluation_summary",
+        "all",
+    }, planned
+    assert planned["train"] == 4  # the baseline has no epochs: it stays
+
+
+def test_adding_a_test_map_plans_only_that_maps_jobs(rerun_copy):
+    shutil.copy(rerun_copy / "tests/maps/small_test.yaml", rerun_copy / "tests/maps/small_new.yaml")
+    planned = _dry_run_with(rerun_copy, {"maps": {"test": ["small_test", "small_new"]}})
+    assert planned["evaluate"] == 1 and planned["evaluation_summary"] == 1, planned
+    assert not {"train", "select", "learning_curve", "mlflow_init", "dataset"} & set(planned)
 
 
 def test_window_change_plans_advancement_and_downstream(rerun_copy):

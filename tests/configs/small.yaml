@@ -18,9 +18,13 @@ dataset:
   validation_by: runs
   validation_fraction: 0.25
 train:
-  model: microresnet
   epochs: 2
+  tail_epochs: 1
   batch_size: 64
+  # 5 points: two networks x two seeds, and the feature baseline.
   sweep:
-    - {lr: 0.001}
-    - {lr: 0.003}
+    - {model: [cnn, microresnet3], lr: [0.003], seed: [0, 1]}
+    - {model: [hog_rf], seed: [0]}
+  learning_curve: {fractions: [0.3]}
+evaluation:
+  bootstrap: 200

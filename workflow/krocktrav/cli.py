@@ -113,37 +113,60 @@ def _mlflow_init(a):
 def _train(a):
     import json
 
+    from krocktrav.errors import KrockError
+    from krocktrav.io import read_json
     from krocktrav.learn import train
 
+    if (a.hp is None) == (a.selected is None):
+        raise KrockError("give one of --hp and --selected")
+    hp = json.loads(a.hp) if a.hp else read_json(a.selected)["hyperparameters"]
     train.run(
-        json.loads(a.hp),
-        a.point,
+        hp,
+        a.name,
         a.threads,
+        a.device,
         a.train,
         a.validation,
         a.patches,
         a.geometry,
         a.study,
         a.out_dir,
+        fraction=a.fraction,
+        fraction_seed=a.fraction_seed,
+        role="learning-curve" if a.selected else "sweep-point",
     )
 
 
 def _select(a):
     from krocktrav.learn import select
 
-    select.select(a.metrics, a.models, a.out, a.out_model)
+    select.select(a.metrics, a.models, a.out, a.out_model, a.out_table, a.study)
 
 
 def _evaluate(a):
     from krocktrav.learn import evaluate
 
-    evaluate.run(a.threads, a.selected, a.model, a.test, a.patches, a.study, a.out, a.roc)
+    evaluate.run(
+        a.threads,
+        a.device,
+        a.selected,
+        a.models,
+        a.test,
+        a.patches,
+        a.study,
+        a.bootstrap,
+        a.threshold,
+        a.out,
+        a.predictions,
+        a.bootstrap_out,
+        a.figure,
+    )
 
 
 def _evaluation_summary(a):
-    from krocktrav.learn import evaluate
+    from krocktrav.learn import summary
 
-    evaluate.summarise(a.evaluations, a.selected, a.study, a.out)
+    summary.run(a.evaluations, a.bootstraps, a.selected, a.metrics, a.study, a.out_dir)
 
 
 def _check_config(a):
@@ -246,10 +269,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--train-maps", nargs="+", required=True, help="the study's training maps")
     s.add_argument("--out", required=True)
 
-    s = cmd("train", _train, "train one sweep point")
-    s.add_argument("--hp", required=True, help="JSON of the point's hyperparameters")
-    s.add_argument("--point", type=int, required=True, help="the point's index, for names")
+    s = cmd("train", _train, "train one model (a sweep point or a learning-curve model)")
+    s.add_argument("--hp", help="JSON of the point's hyperparameters")
+    s.add_argument("--selected", help="selected.json: train its hyperparameters instead")
+    s.add_argument("--name", required=True, help="the model's name: p<i> or lc<percent>")
+    s.add_argument("--fraction", type=float, default=1.0, help="share of training runs kept")
+    s.add_argument("--fraction-seed", type=int, default=0, help="seeds which runs are kept")
     s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     s.add_argument("--train", required=True, help="train.parquet")
     s.add_argument("--validation", required=True, help="validation.parquet")
     s.add_argument("--patches", nargs="+", required=True, help="patch folders of their maps")
@@ -260,24 +287,33 @@ def parser() -> argparse.ArgumentParser:
     s = cmd("select", _select, "choose the sweep point by validation AUC")
     s.add_argument("--metrics", nargs="+", required=True, help="metrics.json of each point")
     s.add_argument("--models", nargs="+", required=True, help="model.pt of each point, in order")
+    s.add_argument("--study", help="study.json: register the selected model in MLflow")
     s.add_argument("--out", required=True, help="selected.json")
     s.add_argument("--out-model", required=True, help="where the chosen model is copied")
+    s.add_argument("--out-table", required=True, help="sweep.csv: every point's validation")
 
-    s = cmd("evaluate", _evaluate, "evaluate the chosen model on one test map")
+    s = cmd("evaluate", _evaluate, "evaluate every model of the study on one test map")
     s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     s.add_argument("--selected", required=True, help="selected.json")
-    s.add_argument("--model", required=True, help="the selected model file")
+    s.add_argument("--models", nargs="+", required=True, help="model files (models/<name>/)")
     s.add_argument("--test", required=True, help="test_<map>.parquet")
     s.add_argument("--patches", required=True, help="the map's patch folder")
     s.add_argument("--study", required=True)
+    s.add_argument("--bootstrap", type=int, default=1000, help="resamples of runs")
+    s.add_argument("--threshold", type=float, default=0.5)
     s.add_argument("--out", required=True, help="<map>.json")
-    s.add_argument("--roc", required=True, help="ROC curve PNG")
+    s.add_argument("--predictions", required=True, help="<map>.predictions.parquet")
+    s.add_argument("--bootstrap-out", required=True, help="<map>.bootstrap.parquet")
+    s.add_argument("--figure", required=True, help="<map>.png: ROC, PR, reliability")
 
-    s = cmd("evaluation-summary", _evaluation_summary, "all test maps in one table, to MLflow")
-    s.add_argument("--evaluations", nargs="+", required=True)
+    s = cmd("evaluation-summary", _evaluation_summary, "tables over a set of test maps")
+    s.add_argument("--evaluations", nargs="+", required=True, help="<map>.json files")
+    s.add_argument("--bootstraps", nargs="+", required=True, help="<map>.bootstrap.parquet")
+    s.add_argument("--metrics", nargs="+", required=True, help="models/<name>/metrics.json")
     s.add_argument("--selected", required=True)
     s.add_argument("--study", required=True)
-    s.add_argument("--out", required=True, help="CSV")
+    s.add_argument("--out-dir", required=True, help="the evaluation folder")
     return p
 
 

@@ -87,7 +87,37 @@ def load(path: str | os.PathLike) -> dict:
     return validate(raw, str(path))
 
 
+# Grid axes in the order points are enumerated (the first varies slowest).
+GRID_AXES = ("model", "lr", "seed", "epochs", "tail_epochs", "batch_size", "weight_decay")
+# Training keys that are not hyperparameters of a model.
+_NOT_HYPERPARAMETERS = ("sweep", "threads", "device", "learning_curve")
+# What the baseline's configuration is made of (it has no learning rate or epochs).
+_BASELINE_KEYS = ("model", "seed", "baseline")
+
+
+def _effective(point: dict) -> str:
+    keys = _BASELINE_KEYS if point["model"] == "hog_rf" else sorted(point)
+    return json.dumps({k: point[k] for k in keys}, sort_keys=True)
+
+
 def sweep_points(config: dict) -> list[dict]:
-    """The training hyperparameters of each sweep point: the defaults, overridden."""
-    base = {k: v for k, v in config["train"].items() if k != "sweep"}
-    return [{**base, **point} for point in config["train"]["sweep"]]
+    """The training hyperparameters of each sweep point: the product of each grid's lists
+    over the `train` defaults, grid after grid; repeated configurations count once."""
+    import itertools
+
+    base = {k: v for k, v in config["train"].items() if k not in _NOT_HYPERPARAMETERS}
+    points, seen = [], set()
+    for grid in config["train"]["sweep"]:
+        axes = [a for a in GRID_AXES if a in grid]
+        for values in itertools.product(*(grid[a] for a in axes)):
+            point = {**base, **dict(zip(axes, values, strict=True))}
+            key = _effective(point)
+            if key not in seen:
+                seen.add(key)
+                points.append(point)
+    return points
+
+
+def configuration_key(point: dict) -> str:
+    """A point's configuration without its seed: points that differ only by seed share it."""
+    return _effective({**point, "seed": None})

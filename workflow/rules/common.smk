@@ -54,7 +54,6 @@ for _role in ("train", "test"):
         )
 CAL = config["maps"]["calibration"]
 STUDY_MAPS = ROLES["train"] + ROLES["validation"] + ROLES["test"]
-SWEEP = list(range(len(config["train"]["sweep"])))
 
 
 def code(command):
@@ -72,6 +71,7 @@ wildcard_constraints:
     map="|".join(re.escape(m) for m in MAPS),
     seed=r"\d+",
     point=r"\d+",
+    pct=r"[0-9.]+",
 
 
 def cfg(*sections):

@@ -1,14 +1,20 @@
+# Evaluation: one job per test map scores every model of the study (the selected one, the
+# other sweep points, the learning curve); one summary over the set of maps.
+
+
 rule evaluate:
     input:
         **patch_files(["{map}"]),
         code=code("evaluate"),
         selected=f"{R}/models/selected.json",
-        model=f"{R}/models/selected/model.pt",
+        models=expand(f"{R}/models/{{name}}/model.pt", name=MODELS),
         test=f"{R}/dataset/test_{{map}}.parquet",
         study=f"{R}/mlflow/study.json",
     output:
         metrics=f"{R}/evaluation/{{map}}.json",
-        roc=f"{R}/evaluation/{{map}}.roc.png",
+        figure=f"{R}/evaluation/{{map}}.png",
+        predictions=f"{R}/evaluation/{{map}}.predictions.parquet",
+        bootstrap=f"{R}/evaluation/{{map}}.bootstrap.parquet",
     log:
         f"{R}/logs/evaluate/{{map}}.log",
     benchmark:
@@ -22,27 +28,43 @@ rule evaluate:
         mem_mb=3000,
     params:
         dir=lambda w, input: os.path.dirname(input.patches[0]),
+        n_boot=config["evaluation"]["bootstrap"],
+        threshold=config["evaluation"]["threshold"],
+        device=config["train"]["device"],
         malloc=TORCH_ENV,
     shell:
-        "{params.malloc} krocktrav evaluate --threads {threads} --selected {input.selected:q}"
-        " --model {input.model:q} --test {input.test:q} --patches {params.dir:q}"
-        " --study {input.study:q} --out {output.metrics:q} --roc {output.roc:q} > {log:q} 2>&1"
+        "{params.malloc} krocktrav evaluate --threads {threads} --device {params.device}"
+        " --selected {input.selected:q} --models {input.models:q} --test {input.test:q}"
+        " --patches {params.dir:q} --study {input.study:q} --bootstrap {params.n_boot}"
+        " --threshold {params.threshold} --out {output.metrics:q}"
+        " --predictions {output.predictions:q} --bootstrap-out {output.bootstrap:q}"
+        " --figure {output.figure:q} > {log:q} 2>&1"
 
 
 rule evaluation_summary:
     input:
         code=code("evaluation-summary"),
         evaluations=expand(f"{R}/evaluation/{{map}}.json", map=ROLES["test"]),
+        bootstraps=expand(f"{R}/evaluation/{{map}}.bootstrap.parquet", map=ROLES["test"]),
+        metrics=expand(f"{R}/models/{{name}}/metrics.json", name=MODELS),
         selected=f"{R}/models/selected.json",
         study=f"{R}/mlflow/study.json",
     output:
-        f"{R}/evaluation/summary.csv",
+        summary=f"{R}/evaluation/summary.csv",
+        models=f"{R}/evaluation/models.csv",
+        curve=f"{R}/evaluation/learning_curve.csv",
+        curve_png=f"{R}/evaluation/learning_curve.png",
+        json=f"{R}/evaluation/summary.json",
     log:
         f"{R}/logs/evaluation_summary.log",
     group:
         "post"
     conda:
         "../../envs/learning.yaml"
+    params:
+        out_dir=lambda w, output: os.path.dirname(output.summary),
     shell:
         "krocktrav evaluation-summary --evaluations {input.evaluations:q}"
-        " --selected {input.selected:q} --study {input.study:q} --out {output:q} > {log:q} 2>&1"
+        " --bootstraps {input.bootstraps:q} --metrics {input.metrics:q}"
+        " --selected {input.selected:q} --study {input.study:q} --out-dir {params.out_dir:q}"
+        " > {log:q} 2>&1"

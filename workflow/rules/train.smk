@@ -1,3 +1,12 @@
+# Training: one job per sweep point, selection on validation only, the learning curve.
+
+# Sweep points p0, p1, ... (config.sweep_points expands the grids) and the learning-curve
+# models lc<percent> (the selected configuration on a share of the training runs).
+POINTS = [f"p{i}" for i in range(len(kconfig.sweep_points(config)))]
+LC = {f"lc{f * 100:g}": f for f in config["train"]["learning_curve"]["fractions"]}
+MODELS = POINTS + list(LC)
+
+
 rule mlflow_init:
     input:
         code=code("mlflow-init"),
@@ -10,7 +19,7 @@ rule mlflow_init:
     conda:
         "../../envs/learning.yaml"
     params:
-        cfg=cfg("mlflow", "results"),
+        cfg=cfg("mlflow"),
         train_maps=ROLES["train"],
     shell:
         "krocktrav mlflow-init --config {params.cfg} --train-maps {params.train_maps:q}"
@@ -45,9 +54,11 @@ rule train:
         ),
         dirs=lambda w, input: patch_dirs(input.patches),
         out_dir=lambda w, output: os.path.dirname(output.model),
+        device=config["train"]["device"],
         malloc=TORCH_ENV,
     shell:
-        "{params.malloc} krocktrav train --hp {params.hp} --point {wildcards.point} --threads {threads}"
+        "{params.malloc} krocktrav train --hp {params.hp} --name p{wildcards.point}"
+        " --threads {threads} --device {params.device}"
         " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
         " --geometry {input.train_geometry:q}"
         " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"
@@ -56,11 +67,13 @@ rule train:
 rule select:
     input:
         code=code("select"),
-        metrics=expand(f"{R}/models/p{{point}}/metrics.json", point=SWEEP),
-        models=expand(f"{R}/models/p{{point}}/model.pt", point=SWEEP),
+        metrics=expand(f"{R}/models/{{name}}/metrics.json", name=POINTS),
+        models=expand(f"{R}/models/{{name}}/model.pt", name=POINTS),
+        study=f"{R}/mlflow/study.json",
     output:
         selected=f"{R}/models/selected.json",
         model=f"{R}/models/selected/model.pt",
+        table=f"{R}/models/sweep.csv",
     log:
         f"{R}/logs/select.log",
     group:
@@ -68,6 +81,44 @@ rule select:
     conda:
         "../../envs/learning.yaml"
     shell:
-        "krocktrav select --metrics {input.metrics:q}"
-        " --models {input.models:q} --out {output.selected:q} --out-model {output.model:q}"
-        " > {log:q} 2>&1"
+        "krocktrav select --metrics {input.metrics:q} --models {input.models:q}"
+        " --study {input.study:q} --out {output.selected:q} --out-model {output.model:q}"
+        " --out-table {output.table:q} > {log:q} 2>&1"
+
+
+rule learning_curve:
+    input:
+        **patch_files(TRAIN_MAPS),
+        code=code("train"),
+        selected=f"{R}/models/selected.json",
+        train=f"{R}/dataset/train.parquet",
+        validation=f"{R}/dataset/validation.parquet",
+        train_geometry=f"{R}/dataset/geometry.json",
+        study=f"{R}/mlflow/study.json",
+    output:
+        model=f"{R}/models/lc{{pct}}/model.pt",
+        metrics=f"{R}/models/lc{{pct}}/metrics.json",
+    log:
+        f"{R}/logs/train/lc{{pct}}.log",
+    benchmark:
+        f"{R}/benchmarks/train/lc{{pct}}.tsv"
+    conda:
+        "../../envs/learning.yaml"
+    threads: config["train"]["threads"]
+    resources:
+        mem_mb=6000,
+        runtime=120,
+    params:
+        fraction=lambda w: LC[f"lc{w.pct}"],
+        seed=config["train"]["learning_curve"]["seed"],
+        dirs=lambda w, input: patch_dirs(input.patches),
+        out_dir=lambda w, output: os.path.dirname(output.model),
+        device=config["train"]["device"],
+        malloc=TORCH_ENV,
+    shell:
+        "{params.malloc} krocktrav train --selected {input.selected:q} --name lc{wildcards.pct}"
+        " --fraction {params.fraction} --fraction-seed {params.seed}"
+        " --threads {threads} --device {params.device}"
+        " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
+        " --geometry {input.train_geometry:q}"
+        " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"

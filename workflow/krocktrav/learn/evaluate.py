@@ -1,93 +1,230 @@
-"""Model selection on validation data only, then one evaluation per test map."""
+"""Evaluation on the held-out test maps: one job per map, every model of the study.
+
+Each job scores the selected model, every other sweep point and the learning-curve models
+on its map (test metrics of unselected points fill the tables; they never choose
+anything), saves every prediction, and logs a child run of the study. The summary over a
+set of maps is its own job and its own run: adding a map adds runs, it overwrites none.
+"""
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
 
 from krocktrav.data.dataset import PatchSet
-from krocktrav.io import atomic_path, read_json, write_json
-from krocktrav.learn import metrics
-from krocktrav.learn.tracking import open_study
+from krocktrav.io import atomic_path, read_json, write_json, write_parquet
+from krocktrav.learn import calibrate, metrics, predictor
+
+log = logging.getLogger(__name__)
+
+# Metrics logged to MLflow for the selected model (test_<key>) and per model (<name>.test_...).
+LOGGED = ("auc", "average_precision", "accuracy", "precision", "recall", "f1", "ece")
+PER_MODEL_LOGGED = ("auc", "average_precision")
+
+
+def score(
+    labels: np.ndarray,
+    logits: np.ndarray,
+    temperature: float,
+    runs: np.ndarray,
+    n_boot: int,
+    threshold: float,
+) -> tuple[dict, dict, np.ndarray]:
+    """Metrics of one model on one map (calibrated probabilities), 95% intervals over runs,
+    ECE before and after calibration; and the bootstrap replicates of AUC and AP."""
+    raw = predictor.sigmoid(logits)
+    probs = predictor.sigmoid(logits / temperature)
+    m = metrics.summary(labels, probs, threshold)
+    reps = {}
+    for key, stat in (
+        ("auc", metrics.weighted_auc),
+        ("average_precision", metrics.weighted_average_precision),
+    ):
+        reps[key] = _replicates(labels, probs, runs, stat, n_boot)
+        finite = reps[key][np.isfinite(reps[key])]
+        lo, hi = np.quantile(finite, [0.025, 0.975]) if len(finite) else (np.nan, np.nan)
+        m[f"{key}_lo"], m[f"{key}_hi"] = float(lo), float(hi)
+    m["ece_before"] = calibrate.ece(raw, labels)
+    m["ece"] = calibrate.ece(probs, labels)
+    m["temperature"] = float(temperature)
+    m["runs"] = int(len(np.unique(runs)))
+    return m, reps, probs
+
+
+def _replicates(labels, scores, runs, stat, n_boot: int, seed: int = 0) -> np.ndarray:
+    """`stat` on `n_boot` resamples of whole runs (the same resamples for every model)."""
+    _, run_idx = np.unique(runs, return_inverse=True)
+    n_runs = int(run_idx.max()) + 1 if len(run_idx) else 0
+    if n_runs < 2:
+        return np.full(n_boot, np.nan)
+    rng = np.random.default_rng(seed)
+    counts = rng.multinomial(n_runs, np.full(n_runs, 1.0 / n_runs), size=n_boot)
+    out = np.empty(n_boot)
+    for b in range(0, n_boot, 100):  # bounded memory: 100 weightings of n samples at a time
+        out[b : b + 100] = stat(labels, scores, counts[b : b + 100][:, run_idx])
+    return out
 
 
 def run(
     threads: int,
+    device: str,
     selected_json: str,
-    model_path: str,
+    model_files: list[str],
     test_parquet: str,
     patch_dir: str,
     study_json: str,
+    n_boot: int,
+    threshold: float,
     out_json: str,
-    roc_png: str,
+    out_predictions: str,
+    out_bootstrap: str,
+    out_figure: str,
 ) -> dict:
-    """Evaluate the chosen model on one test map, log to its MLflow run, write JSON + ROC."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import mlflow
+    """Evaluate every model in `model_files` (named by their folder: p<i>, lc<pct>) on one
+    test map; write metrics, predictions, bootstrap replicates and a figure; log a run."""
+    import pandas as pd
     import torch
-
-    from krocktrav.learn import predictor
 
     torch.set_num_threads(threads)
     chosen = read_json(selected_json)
     test_map = Path(patch_dir).name
     test = PatchSet(test_parquet, [patch_dir])
-    model = predictor.load(model_path)
-    model.check_geometry(read_json(Path(patch_dir) / "geometry.json"), patch_dir)
-    probs = model.predict(test.patches())
-    m = metrics.summary(test.labels, probs)
-    result = {"map": test_map, "point": chosen["point"], **m}
-
-    fpr, tpr = metrics.roc_curve(test.labels, probs)
-    fig, ax = plt.subplots(figsize=(4, 4))
-    ax.plot(fpr, tpr, label=f"AUC {m['auc']:.3f}")
-    ax.plot([0, 1], [0, 1], "k:", lw=0.8)
-    ax.set(xlabel="false positive rate", ylabel="true positive rate", title=f"ROC {test_map}")
-    ax.legend(loc="lower right")
-    with atomic_path(roc_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
-
-    open_study(study_json)
-    with mlflow.start_run(run_id=chosen["run_id"]):
-        mlflow.log_metrics(
-            {
-                f"test_{k}_{test_map}": float(v)
-                for k, v in m.items()
-                if not isinstance(v, float) or np.isfinite(v)
-            }
+    geometry = read_json(Path(patch_dir) / "geometry.json")
+    x, labels = test.patches(), test.labels
+    runs = metrics.run_ids(test.samples)
+    per_model, preds, boots = {}, [], []
+    for f in model_files:
+        name = Path(f).parent.name
+        model = predictor.load(f, device)
+        model.check_geometry(geometry, patch_dir)
+        logits = model.logits(x)
+        m, reps, probs = score(labels, logits, model.temperature, runs, n_boot, threshold)
+        m |= {"model": model.name, "selected": name == chosen["point"]}
+        per_model[name] = m
+        log.info(
+            "%s %s on %s: AUC %.4f [%.4f, %.4f], AP %.4f, ECE %.4f -> %.4f",
+            name,
+            model.name,
+            test_map,
+            m["auc"],
+            m["auc_lo"],
+            m["auc_hi"],
+            m["average_precision"],
+            m["ece_before"],
+            m["ece"],
         )
-        mlflow.log_artifact(str(roc_png), artifact_path="test")
+        preds.append(
+            test.samples[["map", "index", "seed", "episode", "t"]].assign(
+                model=name,
+                probability=probs,
+                probability_uncalibrated=predictor.sigmoid(logits),
+                label=test.samples["label"].to_numpy().astype(np.int8),
+            )
+        )
+        boots.append(pd.DataFrame({"model": name, "replicate": np.arange(n_boot), **reps}))
+    if chosen["point"] not in per_model:
+        raise ValueError(f"selected point {chosen['point']} is not among {list(per_model)}")
+    sel = per_model[chosen["point"]]
+    result = {
+        "map": test_map,
+        "point": chosen["point"],
+        "samples": int(len(labels)),
+        "runs": int(len(np.unique(runs))),
+        "traversable_fraction": float(labels.mean()) if len(labels) else float("nan"),
+        "single_class": bool(len(labels) == 0 or labels.min() == labels.max()),
+        **{k: v for k, v in sel.items() if k not in ("model", "selected")},
+        "models": per_model,
+    }
+    predictions = pd.concat(preds, ignore_index=True)
+    write_parquet(out_predictions, predictions)
+    write_parquet(out_bootstrap, pd.concat(boots, ignore_index=True))
+    figure(predictions, per_model, chosen["point"], test_map, out_figure)
     write_json(out_json, result)
+    _log_run(study_json, chosen, test, result, out_figure, out_json)
     return result
 
 
-def summarise(
-    evaluation_jsons: list[str], selected_json: str, study_json: str, out_csv: str
-) -> dict:
-    """One table of every test map's metrics; the mean AUC goes to MLflow with it."""
+def _log_run(study_json, chosen, test, result, out_figure, out_json) -> None:
     import mlflow
-    import pandas as pd
 
-    table = pd.DataFrame([read_json(p) for p in evaluation_jsons]).sort_values("map")
-    with atomic_path(out_csv) as tmp:
-        table.to_csv(tmp, index=False)
-    finite = table["auc"].dropna()
-    summary = {
-        "test_auc_mean": float(finite.mean()) if len(finite) else float("nan"),
-        "test_accuracy_mean": float(table["accuracy"].mean()),
-        "test_maps": int(len(table)),
-        "test_maps_with_auc": int(len(finite)),
-    }
-    chosen = read_json(selected_json)
-    study = open_study(study_json)
-    # On the chosen point's run (beside its per-map metrics) and on the study's parent run.
-    for run_id in (chosen["run_id"], study["study_run_id"]):
-        with mlflow.start_run(run_id=run_id):
-            mlflow.log_metrics({k: v for k, v in summary.items() if np.isfinite(v)})
-            mlflow.log_artifact(out_csv, artifact_path="test")
-    return summary
+    from krocktrav.learn import tracking
+
+    study = tracking.open_study(study_json)
+    name = result["map"]
+    ds = tracking.dataset(test.samples, f"test_{name}")
+    with tracking.child_run(
+        study, f"evaluate {name}", {"krocktrav.role": "evaluation", "krocktrav.map": name}
+    ):
+        mlflow.log_input(ds, context="test")
+        mlflow.log_params({"map": name, "selected": chosen["point"], "samples": result["samples"]})
+        sel = result["models"][chosen["point"]]
+        keys = [*LOGGED, "ece_before", "auc_lo", "auc_hi"]
+        mlflow.log_metrics(
+            tracking.finite({f"test_{k}": sel[k] for k in keys}),
+            model_id=chosen.get("model_id"),
+            dataset=ds,
+        )
+        mlflow.log_metrics(
+            tracking.finite(
+                {
+                    f"{n}.test_{k}": m[k]
+                    for n, m in result["models"].items()
+                    for k in PER_MODEL_LOGGED
+                }
+            )
+        )
+        mlflow.log_artifact(str(out_figure))
+        mlflow.log_artifact(str(out_json))
+
+
+def figure(predictions, per_model: dict, selected: str, title: str, path: str) -> None:
+    """ROC and precision-recall curves of every model (the selected one bold, the baseline
+    dashed) and the selected model's reliability diagram before and after calibration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (roc, pr, rel) = plt.subplots(1, 3, figsize=(13, 4.2))
+    for name, g in predictions.groupby("model", sort=False):
+        m = per_model[name]
+        y, p = g["label"].to_numpy(), g["probability"].to_numpy()
+        if m["selected"]:
+            style = {"lw": 2.2, "color": "C3", "zorder": 3}
+        elif m["model"] == "hog_rf":
+            style = {"lw": 1.2, "ls": "--", "color": "k"}
+        else:
+            style = {"lw": 0.8, "alpha": 0.5}
+        if np.isfinite(m["auc"]):
+            fpr, tpr = metrics.roc_curve(y, p)
+            roc.plot(fpr, tpr, label=f"{name} {m['model']} {m['auc']:.3f}", **style)
+            rec, prec = metrics.pr_curve(y, p)
+            pr.plot(rec, prec, label=f"{name} {m['average_precision']:.3f}", **style)
+        if m["selected"]:
+            for col, label, st in (
+                ("probability_uncalibrated", f"before (ECE {m['ece_before']:.3f})", ":"),
+                ("probability", f"after (ECE {m['ece']:.3f})", "-"),
+            ):
+                r = calibrate.reliability(g[col].to_numpy(), y)
+                ok = r["count"] > 0
+                rel.plot(r["mean_predicted"][ok], r["observed"][ok], "o" + st, label=label)
+    roc.plot([0, 1], [0, 1], "k:", lw=0.8)
+    roc.set(xlabel="false positive rate", ylabel="true positive rate", title=f"ROC {title}")
+    pr.set(xlabel="recall", ylabel="precision", title="precision-recall (traversable)")
+    rel.plot([0, 1], [0, 1], "k:", lw=0.8)
+    rel.set(
+        xlabel="predicted probability",
+        ylabel="observed traversable share",
+        title=f"reliability, {selected}",
+        xlim=(0, 1),
+        ylim=(0, 1),
+    )
+    for ax in (roc, pr, rel):
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6, loc="lower right" if ax is not pr else "lower left")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)

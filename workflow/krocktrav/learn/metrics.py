@@ -26,7 +26,25 @@ def roc_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.nd
     return fpr, tpr
 
 
+def average_precision(labels: np.ndarray, scores: np.ndarray) -> float:
+    """Area under the precision-recall curve (step-wise); NaN for a single class."""
+    labels = np.asarray(labels).astype(bool)
+    if labels.all() or not labels.any():
+        return float("nan")
+    return float(skm.average_precision_score(labels, np.asarray(scores, np.float64)))
+
+
+def pr_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Recall and precision along the decision threshold."""
+    prec, rec, _ = skm.precision_recall_curve(
+        np.asarray(labels).astype(bool), np.asarray(scores, np.float64)
+    )
+    return rec, prec
+
+
 def summary(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5) -> dict[str, float]:
+    """AUC, average precision and the confusion counts at `threshold` with what follows
+    from them (accuracy, precision, recall and F1 of the traversable class)."""
     labels = np.asarray(labels).astype(bool)
     pred = np.asarray(probs) > threshold
     tn, fp, fn, tp = (
@@ -35,10 +53,13 @@ def summary(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5) -> di
     n = max(1, len(labels))
     return {
         "auc": auc(labels, probs),
+        "average_precision": average_precision(labels, probs),
         "accuracy": (tp + tn) / n,
         "precision": tp / max(1, tp + fp),
         "recall": tp / max(1, tp + fn),
+        "f1": 2 * tp / max(1, 2 * tp + fp + fn),
         "majority_accuracy": max(labels.mean(), 1 - labels.mean()) if len(labels) else 0.0,
+        "traversable_fraction": float(labels.mean()) if len(labels) else float("nan"),
         "tp": tp,
         "tn": tn,
         "fp": fp,
@@ -66,6 +87,28 @@ def weighted_auc(labels: np.ndarray, scores: np.ndarray, weights: np.ndarray) ->
     den = pos.sum(axis=1) * neg.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, num / den, np.nan)
+
+
+def weighted_average_precision(
+    labels: np.ndarray, scores: np.ndarray, weights: np.ndarray
+) -> np.ndarray:
+    """Average precision of one or many weightings: `weights` (n,) or (b, n) -> (b,).
+
+    As scikit-learn's: sum over distinct thresholds (high to low) of the recall gained
+    times the precision there. NaN where there is no positive weight."""
+    labels = np.asarray(labels).astype(bool)
+    w = np.atleast_2d(np.asarray(weights, np.float64))
+    order = np.argsort(-np.asarray(scores, np.float64), kind="stable")
+    s = np.asarray(scores)[order]
+    starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
+    wo, lo = w[:, order], labels[order]
+    pos = np.add.reduceat(wo * lo, starts, axis=1)
+    tp = np.cumsum(pos, axis=1)
+    seen = np.cumsum(np.add.reduceat(wo, starts, axis=1), axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        precision = np.where(seen > 0, tp / seen, 0.0)
+        total = tp[:, -1]
+        return np.where(total > 0, (pos * precision).sum(axis=1) / total, np.nan)
 
 
 def bootstrap_interval(

@@ -1,8 +1,15 @@
-"""CNN models by name. Training and evaluation build models only through `build`."""
+"""Networks by name. Training and the predictor build networks only through `build`.
+
+Every network maps (n, 1, p, p) height patches to n logits and has `features(x)`, the last
+convolutional feature map (for Grad-CAM). A new architecture is one REGISTRY entry (and
+its name in the config schema's `$defs/model` enum; a test keeps the two equal). The
+feature baseline `hog_rf` is not a network: it lives in learn.baseline.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import torch
 from torch import nn
@@ -25,16 +32,16 @@ class SqueezeExcite(nn.Module):
 
 
 class PreActBlock(nn.Module):
-    """Pre-activation residual block (stride 2) followed by squeeze-and-excitation."""
+    """Pre-activation residual block (stride 2), optionally with squeeze-and-excitation."""
 
-    def __init__(self, cin: int, cout: int, stride: int = 2):
+    def __init__(self, cin: int, cout: int, se: bool, stride: int = 2):
         super().__init__()
         self.bn1, self.bn2 = nn.BatchNorm2d(cin), nn.BatchNorm2d(cout)
         self.conv1 = nn.Conv2d(cin, cout, 3, stride, 1, bias=False)
         self.conv2 = nn.Conv2d(cout, cout, 3, 1, 1, bias=False)
         self.act = nn.LeakyReLU(0.1, inplace=True)
         self.short = nn.Conv2d(cin, cout, 1, stride, bias=False)
-        self.se = SqueezeExcite(cout)
+        self.se = SqueezeExcite(cout) if se else nn.Identity()
 
     def forward(self, x):
         a = self.act(self.bn1(x))
@@ -43,14 +50,17 @@ class PreActBlock(nn.Module):
 
 
 class MicroResNet(nn.Module):
-    """The reference thesis's MicroResNet7x7-SE: 7x7 stem, three SE residual blocks."""
+    """The reference thesis's MicroResNet: a 3x3 or 7x7 stem (stride 2, max-pool), three
+    pre-activation residual blocks (32, 64, 128 channels), each with or without SE."""
 
-    def __init__(self, channels: tuple[int, ...] = (32, 64, 128), stem: int = 16):
+    def __init__(self, stem_kernel: int, se: bool, channels=(32, 64, 128), stem: int = 16):
         super().__init__()
-        self.stem = nn.Sequential(nn.Conv2d(1, stem, 7, 2, 3, bias=False), nn.MaxPool2d(2))
+        self.stem = nn.Sequential(
+            nn.Conv2d(1, stem, stem_kernel, 2, stem_kernel // 2, bias=False), nn.MaxPool2d(2)
+        )
         blocks, cin = [], stem
         for c in channels:
-            blocks.append(PreActBlock(cin, c))
+            blocks.append(PreActBlock(cin, c, se))
             cin = c
         self.blocks = nn.Sequential(*blocks)
         self.head = nn.Sequential(nn.BatchNorm2d(cin), nn.LeakyReLU(0.1, inplace=True))
@@ -89,16 +99,24 @@ class SmallCNN(nn.Module):
         return self.fc(self.conv(x))[:, 0]
 
 
+def _micro(stem_kernel: int, se: bool, pixels: int) -> nn.Module:
+    return MicroResNet(stem_kernel, se)
+
+
+# name -> builder(pixels): a network for square patches of `pixels`.
 REGISTRY: dict[str, Callable[[int], nn.Module]] = {
-    "microresnet": lambda pixels: MicroResNet(),
-    "cnn": lambda pixels: SmallCNN(pixels),
+    "cnn": SmallCNN,
+    "microresnet3": partial(_micro, 3, False),
+    "microresnet3_se": partial(_micro, 3, True),
+    "microresnet7": partial(_micro, 7, False),
+    "microresnet7_se": partial(_micro, 7, True),
 }
 
 
 def build(name: str, pixels: int) -> nn.Module:
-    """A model for square patches of `pixels`; it returns one logit per patch."""
+    """A network for square patches of `pixels`; it returns one logit per patch."""
     if name not in REGISTRY:
-        raise KrockError(f"train.model is '{name}', expected one of {sorted(REGISTRY)}")
+        raise KrockError(f"model '{name}' is not a network, expected one of {sorted(REGISTRY)}")
     return REGISTRY[name](pixels)
 
 
@@ -106,7 +124,18 @@ def parameters(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
 
 
-def to_input(patches) -> torch.Tensor:
-    """(n, p, p) float32 patches -> (n, 1, p, p) channels_last (fastest on CPU)."""
+def device(choice: str = "auto") -> torch.device:
+    """`auto`: the GPU when one is present, else the CPU."""
+    if choice == "auto":
+        choice = "cuda" if torch.cuda.is_available() else "cpu"
+    if choice == "cuda" and not torch.cuda.is_available():
+        raise KrockError("train.device is 'cuda' but no CUDA device is available")
+    return torch.device(choice)
+
+
+def to_input(patches, dev: torch.device | None = None) -> torch.Tensor:
+    """(n, p, p) float32 patches -> (n, 1, p, p) channels_last (fastest on CPU) on `dev`."""
     x = torch.as_tensor(patches).unsqueeze(1)
+    if dev is not None:
+        x = x.to(dev, non_blocking=True)
     return x.contiguous(memory_format=torch.channels_last)

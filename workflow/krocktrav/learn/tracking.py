@@ -1,48 +1,330 @@
-"""MLflow: where runs go, configured in one place.
+"""MLflow: where runs go and what they hold, configured in one place.
 
-With `mlflow.tracking_uri` unset the store is SQLite at <results>/mlflow.db: nothing
-for the user to set. The store, the experiment and the study's parent run are created
-once, upstream of every training job (parallel first use of one SQLite store races).
+With `mlflow.tracking_uri` unset the store is SQLite at <results>/mlflow.db and artifacts
+go to <results>/mlartifacts: nothing for the user to set, nothing outside the results
+folder. `mlflow/study.json` holds no absolute path: the store is found from the study
+file's own folder, so a copied results folder writes into its own copy of the store (the
+artifact paths the store keeps are moved along the first time, `_relocate`).
+
+Runs: one parent run per study (`mlflow-init`, found again rather than duplicated when
+the job reruns); under it one child run per sweep point and per learning-curve model
+(params, per-epoch metrics, the model in MLflow's pytorch or sklearn flavour with a
+signature and input example, the datasets as inputs), one per test map's evaluation and
+one per evaluated set of maps (summary). A finished run is never written into again.
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import logging
 import os
+import sqlite3
+import urllib.error
+import urllib.request
 from pathlib import Path
 
+import numpy as np
+
+from krocktrav.errors import KrockError
 from krocktrav.io import read_json, write_json
 
-# No network here and no reason to phone home.
+log = logging.getLogger(__name__)
+
+# No network here and no reason to phone home; an unreachable server fails at once
+# instead of retrying for minutes (MLflow's defaults: 7 retries, 120 s per request).
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
+os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
+
+# The tag that makes the MLflow UI open the experiment in its model-training view.
+EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development"}
+STORE, ARTIFACTS = "mlflow.db", "mlartifacts"
 
 
-def tracking_uri(cfg: dict) -> str:
-    uri = cfg["mlflow"]["tracking_uri"]
-    if uri:
-        return uri
-    return f"sqlite:///{(Path(cfg['results']) / 'mlflow.db').resolve()}"
+class TrackingError(KrockError):
+    """The tracking store cannot be reached or used."""
+
+
+def results_dir(study_json: str | Path) -> Path:
+    """The study's results folder: study.json lives in <results>/mlflow/."""
+    return Path(study_json).resolve().parent.parent
+
+
+def _local_uri(results: Path) -> str:
+    return f"sqlite:///{results / STORE}"
+
+
+def check_server(uri: str, timeout_s: float) -> None:
+    """Stop with one line naming `uri` when no tracking server answers in `timeout_s`."""
+    if not uri.startswith(("http://", "https://")):
+        return
+    try:
+        with urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=timeout_s) as r:
+            r.read(64)
+    except (urllib.error.URLError, OSError, ValueError) as e:
+        reason = getattr(e, "reason", e)
+        raise TrackingError(
+            f"mlflow.tracking_uri '{uri}': no MLflow tracking server answered within "
+            f"{timeout_s:g} s ({reason}); start it (scripts/mlflow_server.sh start) or fix "
+            "the URI. Nothing was written."
+        ) from e
+
+
+def connect(study: dict, results: Path) -> str:
+    """Point MLflow at the study's store; the URI."""
+    import mlflow
+
+    os.environ["MLFLOW_HTTP_REQUEST_TIMEOUT"] = str(int(np.ceil(study.get("timeout_s", 10))))
+    uri = study.get("tracking_uri") or _local_uri(results)
+    check_server(uri, study.get("timeout_s", 10))
+    mlflow.set_tracking_uri(uri)
+    return uri
+
+
+def _relocate(results: Path, experiment_id: str) -> None:
+    """When the results folder was copied or moved, make the store's artifact paths (kept
+    absolute by MLflow) point into this folder, so that nothing is written into the old."""
+    import mlflow
+
+    exp = mlflow.get_experiment(experiment_id)
+    new = (results / ARTIFACTS).as_uri()
+    old = exp.artifact_location
+    if old == new or not old.startswith("file://"):
+        return
+    log.warning("results folder moved or copied: artifact paths %s -> %s", old, new)
+    with sqlite3.connect(results / STORE, timeout=30) as db:
+        for table, col in (
+            ("experiments", "artifact_location"),
+            ("runs", "artifact_uri"),
+            ("logged_models", "artifact_location"),
+            ("model_versions", "source"),
+            ("model_versions", "storage_location"),
+        ):
+            with contextlib.suppress(sqlite3.OperationalError):  # table of another version
+                db.execute(
+                    f"UPDATE {table} SET {col} = ? || substr({col}, ?) WHERE {col} LIKE ?",
+                    (new, len(old) + 1, old.replace("%", r"\%") + "%"),
+                )
+
+
+def study_key(train_maps: list[str]) -> str:
+    return hashlib.sha256(",".join(sorted(train_maps)).encode()).hexdigest()[:16]
 
 
 def init_study(cfg: dict, train_maps: list[str], out_json: str) -> dict:
+    """The store, the experiment (tagged for the training view, artifacts in the results
+    folder) and the study's parent run, found again if a run of the same study exists."""
     import mlflow
 
-    uri = tracking_uri(cfg)
-    mlflow.set_tracking_uri(uri)
-    name = cfg["mlflow"]["experiment"]
-    exp = mlflow.get_experiment_by_name(name)
-    exp_id = exp.experiment_id if exp else mlflow.create_experiment(name)
-    with mlflow.start_run(experiment_id=exp_id, run_name="study") as run:
-        mlflow.set_tag("krocktrav.role", "study")
-        # The study run does not depend on the test maps: adding one adds its own runs.
-        mlflow.log_param("maps.train", ",".join(train_maps))
-    study = {"tracking_uri": uri, "experiment_id": exp_id, "study_run_id": run.info.run_id}
+    results = results_dir(out_json)
+    m = cfg["mlflow"]
+    study = {
+        # null: the SQLite store beside this file's folder (<results>/mlflow.db).
+        "tracking_uri": m["tracking_uri"],
+        "experiment": m["experiment"],
+        "registered_model": m["registered_model"],
+        "timeout_s": m["timeout_s"],
+    }
+    connect(study, results)
+    exp = mlflow.get_experiment_by_name(m["experiment"])
+    if exp is None:
+        location = None if m["tracking_uri"] else (results / ARTIFACTS).as_uri()
+        exp_id = mlflow.create_experiment(
+            m["experiment"], artifact_location=location, tags=EXPERIMENT_TAGS
+        )
+    else:
+        exp_id = exp.experiment_id
+        for k, v in EXPERIMENT_TAGS.items():
+            mlflow.MlflowClient().set_experiment_tag(exp_id, k, v)
+    if not m["tracking_uri"]:
+        _relocate(results, exp_id)
+    key = study_key(train_maps)
+    found = mlflow.search_runs(
+        [exp_id],
+        filter_string=f"tags.`krocktrav.role` = 'study' and tags.`krocktrav.study` = '{key}'",
+        order_by=["attributes.start_time ASC"],
+        output_format="list",
+        max_results=1,
+    )
+    if found:
+        run_id = found[0].info.run_id
+        log.info("study run %s found again", run_id)
+    else:
+        with mlflow.start_run(
+            experiment_id=exp_id,
+            run_name="study",
+            tags={"krocktrav.role": "study", "krocktrav.study": key, **code_tags()},
+        ) as run:
+            # The study run does not depend on the test maps: adding one adds its own runs.
+            mlflow.log_param("maps.train", ",".join(train_maps))
+        run_id = run.info.run_id
+    study |= {"experiment_id": exp_id, "study_run_id": run_id}
     write_json(out_json, study)
     return study
 
 
 def open_study(study_json: str) -> dict:
+    """study.json, with MLflow pointed at its store."""
+    study = read_json(study_json)
+    results = results_dir(study_json)
+    study["uri"] = connect(study, results)
+    if not study.get("tracking_uri"):
+        _relocate(results, study["experiment_id"])
+    return study
+
+
+def code_tags() -> dict[str, str]:
+    """The code version: the package version and a hash of its source files."""
+    from krocktrav import __version__, deps
+
+    h = hashlib.sha256()
+    for f in sorted(deps.ROOT.rglob("*.py")):
+        h.update(f.read_bytes())
+    return {"krocktrav.version": __version__, "krocktrav.code_sha256": h.hexdigest()[:16]}
+
+
+def flat(d: dict, prefix: str = "") -> dict:
+    """Nested hyperparameters as MLflow params: {"augment": {"mirror": 1}} -> augment.mirror."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out |= flat(v, f"{prefix}{k}.")
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def finite(m: dict) -> dict[str, float]:
+    return {
+        k: float(v)
+        for k, v in m.items()
+        if isinstance(v, int | float | np.floating | np.integer) and np.isfinite(v)
+    }
+
+
+def dataset(samples, name: str, source: str | None = None):
+    """A split table as an MLflow dataset (digest of its rows; no patches are copied)."""
+    import warnings
+
     import mlflow
 
-    study = read_json(study_json)
-    mlflow.set_tracking_uri(study["tracking_uri"])
-    return study
+    cols = [c for c in ("map", "seed", "episode", "t", "index", "label") if c in samples]
+    with warnings.catch_warnings():  # "integer columns cannot hold NaN": ours never do
+        warnings.simplefilter("ignore", UserWarning)
+        return mlflow.data.from_pandas(samples[cols], source=source, name=name, targets="label")
+
+
+class TrainingRun:
+    def __init__(self, run_id: str):
+        self.run_id = run_id
+
+    def log_epoch(self, m: dict, step: int) -> None:
+        import mlflow
+
+        mlflow.log_metrics(finite(m), step=step)
+
+    def finish(self, result: dict, model, val_set) -> None:
+        """Best-epoch metrics, calibration and the model (MLflow flavour + our file)."""
+        import mlflow
+
+        keys = ("val_auc", "val_accuracy", "val_precision", "val_recall", "val_f1")
+        mlflow.log_metrics(finite({f"best_{k}": result[k] for k in keys if k in result}))
+        mlflow.log_metrics(
+            finite({k: result[k] for k in ("temperature", "val_ece_before", "val_ece_after")})
+        )
+        mlflow.log_metrics(
+            finite({"best_epoch": result["epoch"], "epochs_run": result["epochs_run"]})
+        )
+        result["model_id"] = log_model(model, val_set.patches(np.arange(min(4, len(val_set)))))
+
+
+def log_model(model, example: np.ndarray) -> str:
+    """The model in MLflow's own flavour (pytorch, or sklearn for the baseline), with a
+    signature and input example; returns its logged-model id."""
+    import mlflow
+    from mlflow.models import infer_signature
+
+    params = {"temperature": model.temperature, "model": model.name}
+    if model.forest is not None:
+        from krocktrav.learn import baseline
+
+        b = model.hyperparameters["baseline"]
+        feats = baseline.hog_features(example, b["cell_px"], b["orientations"])
+        info = mlflow.sklearn.log_model(
+            model.forest,
+            name="model",
+            signature=infer_signature(feats, model.forest.predict_proba(feats)),
+            input_example=feats,
+            serialization_format="skops",
+            skops_trusted_types=baseline.TRUSTED,
+            pip_requirements=_pins("scikit-learn", "skops", "numpy"),
+            params=params,
+            tags={"krocktrav.input": "HOG features: krocktrav.learn.baseline.hog_features"},
+        )
+    else:
+        import torch
+
+        net = model.net.cpu().eval()
+        x = torch.as_tensor(example[:, None]).contiguous()
+        with torch.no_grad():
+            out = net(x).numpy()
+        info = mlflow.pytorch.log_model(
+            net,
+            name="model",
+            signature=infer_signature(x.numpy(), out),
+            input_example=x.numpy(),
+            serialization_format="pt2",
+            pip_requirements=_pins("torch", "numpy"),
+            params=params,
+            tags={"krocktrav.input": "(n, 1, p, p) heights relative to the pose; logits out"},
+        )
+    return info.model_id
+
+
+def _pins(*names: str) -> list[str]:
+    from importlib.metadata import version
+
+    return [f"{n}=={version(n)}" for n in names]
+
+
+@contextlib.contextmanager
+def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val_set, fraction):
+    """A child run of the study for one model being trained (ends FAILED on an error)."""
+    import mlflow
+
+    study = open_study(study_json)
+    tags = {"krocktrav.role": role, "krocktrav.name": name, "krocktrav.model": hp["model"]}
+    with mlflow.start_run(
+        experiment_id=study["experiment_id"],
+        run_name=f"{name} {hp['model']}",
+        parent_run_id=study["study_run_id"],
+        tags=tags | code_tags(),
+    ) as run:
+        mlflow.log_params(
+            flat(hp)
+            | {
+                "name": name,
+                "train_fraction": fraction,
+                "train_samples": len(train_set),
+                "val_samples": len(val_set),
+                "patch_pixels": train_set.shape[-1],
+            }
+        )
+        mlflow.log_input(dataset(train_set.samples, "train"), context="training")
+        mlflow.log_input(dataset(val_set.samples, "validation"), context="validation")
+        yield TrainingRun(run.info.run_id)
+
+
+@contextlib.contextmanager
+def child_run(study: dict, run_name: str, tags: dict):
+    """A new child run of the study (evaluation, summary); ends FAILED on an error."""
+    import mlflow
+
+    with mlflow.start_run(
+        experiment_id=study["experiment_id"],
+        run_name=run_name,
+        parent_run_id=study["study_run_id"],
+        tags=tags | code_tags(),
+    ) as run:
+        yield run

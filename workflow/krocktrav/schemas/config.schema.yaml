@@ -6,6 +6,11 @@ description: >
 type: object
 additionalProperties: false
 required: [maps]
+$defs:
+  model:
+    description: a model of the registry (krocktrav.learn.models.REGISTRY and the baseline hog_rf; a test keeps them equal)
+    type: string
+    enum: [cnn, microresnet3, microresnet3_se, microresnet7, microresnet7_se, hog_rf]
 properties:
   maps_dir:
     type: string
@@ -114,29 +119,78 @@ properties:
     type: object
     additionalProperties: false
     default: {}
+    description: >
+      Training defaults; `sweep` lists grids whose points override them (one Snakemake job
+      per point). Selection is on validation only (docs/formats.md, models/).
     properties:
-      model: {type: string, default: microresnet}
-      epochs: {type: integer, minimum: 1, default: 10}
+      epochs: {type: integer, minimum: 1, default: 4, description: "epochs of the one-cycle phase (the thesis: 5)"}
+      tail_epochs: {type: integer, minimum: 0, default: 1, description: "epochs at the low rate after the cycle (the thesis: 5)"}
+      tail_lr_factor: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.01, description: "tail rate = lr x this (the thesis: 1e-3 -> 1e-5)"}
       batch_size: {type: integer, minimum: 1, default: 128}
-      lr: {type: number, exclusiveMinimum: 0, default: 0.001}
-      weight_decay: {type: number, minimum: 0, default: 0.0}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "peak learning rate of the cycle (AdamW)"}
+      weight_decay: {type: number, minimum: 0, default: 0.0001, description: AdamW's decoupled weight decay}
       seed: {type: integer, minimum: 0, default: 0}
-      threads: {type: integer, minimum: 1, default: 2}
+      patience:
+        type: [integer, "null"]
+        minimum: 1
+        default: 3
+        description: stop after this many epochs without a better validation AUC (null never stops early); the best epoch's weights are kept
+      augment:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: label-independent augmentation of training patches
+        properties:
+          mirror: {type: boolean, default: true, description: "mirror half the patches left-right (the robot is symmetric)"}
+          noise_m: {type: number, minimum: 0, default: 0.0, description: "standard deviation of Gaussian height noise added per pixel (m); 0 = off"}
+          dropout_p: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "share of patches given one coarse-dropout square (set to the pose's height); 0 = off"}
+          dropout_px: {type: integer, minimum: 1, default: 12, description: "side of the coarse-dropout square (px)"}
+      baseline:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the feature baseline hog_rf (HOG + random forest, the wheeled-robot paper's)
+        properties:
+          trees: {type: integer, minimum: 1, default: 60, description: "trees of the random forest (the paper: 10)"}
+          min_samples_leaf: {type: integer, minimum: 1, default: 2}
+          cell_px: {type: integer, minimum: 2, default: 16, description: "HOG cell side (px); 2x2-cell blocks; 65 px patches: 4x4 cells, 324 features"}
+          orientations: {type: integer, minimum: 2, default: 9}
+      threads: {type: integer, minimum: 1, default: 2, description: "CPU threads per training or evaluation job"}
+      device: {type: string, enum: [auto, cpu, cuda], default: auto, description: "auto: the GPU when one is present, else the CPU (deterministic there)"}
       sweep:
         type: array
         minItems: 1
-        default: [{}]
-        description: each point overrides the keys above for one training job
+        default: [{model: [microresnet7_se], seed: [0]}]
+        description: >
+          Grids of hyperparameters: each is the product of its lists (order: model, lr,
+          seed, then the rest), the sweep is the grids one after the other; point i is job
+          models/p<i>. Keys not given take the values above. Points that are the same
+          configuration (the baseline ignores the network keys) count once.
         items:
           type: object
           additionalProperties: false
+          required: [model, seed]
           properties:
-            model: {type: string}
-            epochs: {type: integer, minimum: 1}
-            batch_size: {type: integer, minimum: 1}
-            lr: {type: number, exclusiveMinimum: 0}
-            weight_decay: {type: number, minimum: 0}
-            seed: {type: integer, minimum: 0}
+            model: {type: array, minItems: 1, items: {$ref: "#/$defs/model"}}
+            lr: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+            seed: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
+            epochs: {type: array, minItems: 1, items: {type: integer, minimum: 1}}
+            tail_epochs: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
+            batch_size: {type: array, minItems: 1, items: {type: integer, minimum: 1}}
+            weight_decay: {type: array, minItems: 1, items: {type: number, minimum: 0}}
+      learning_curve:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the selected configuration retrained on shares of the training runs (by run, seeded); 1.0 is the selected model itself
+        properties:
+          fractions:
+            type: array
+            items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+            uniqueItems: true
+            default: [0.1, 0.3]
+            description: shares of the training runs; [] = no learning curve
+          seed: {type: integer, minimum: 0, default: 0, description: "seeds which runs are kept"}
   mlflow:
     type: object
     additionalProperties: false
@@ -146,4 +200,14 @@ properties:
       tracking_uri:
         type: [string, "null"]
         default: null
-        description: null = a SQLite store at <results>/mlflow.db
+        description: "null = a SQLite store at <results>/mlflow.db (artifacts in <results>/mlartifacts); or a tracking server's http(s):// URI (docs/cluster.md)"
+      registered_model: {type: string, minLength: 1, default: krock-traversability, description: "name under which the selected model is registered in the model registry"}
+      timeout_s: {type: number, exclusiveMinimum: 0, maximum: 30, default: 10, description: "seconds a tracking server may take to answer before the job stops with an error naming it"}
+  evaluation:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: evaluation of every model of the sweep on each test map (one job per map)
+    properties:
+      bootstrap: {type: integer, minimum: 50, default: 1000, description: "resamples of whole runs for the 95% intervals"}
+      threshold: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "calibrated probability above which a patch is called traversable (accuracy, precision, recall, F1, confusion matrix)"}

@@ -1,0 +1,215 @@
+"""The study's tables over a set of test maps: every model of the sweep, the selected one
+per map, the learning curve.
+
+Means over maps leave out single-class maps (no AUC there) and say how many maps they
+cover. Their 95% intervals come from the per-map bootstraps over runs (evaluate.py saves
+the replicates): replicate b of the mean is the mean of the maps' replicates b.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from krocktrav.io import atomic_path, read_json, write_json
+
+MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece")
+
+
+def _interval(values: np.ndarray) -> tuple[float, float]:
+    v = values[np.isfinite(values)]
+    if len(v) == 0:
+        return float("nan"), float("nan")
+    lo, hi = np.quantile(v, [0.025, 0.975])
+    return float(lo), float(hi)
+
+
+def model_table(evaluations: list[dict], bootstraps, sweep) -> object:
+    """One row per model: validation metrics (from its metrics.json) beside test means over
+    the maps with both classes, with intervals, and the number of maps they cover."""
+    import pandas as pd
+
+    maps = [e for e in evaluations if not e["single_class"]]
+    names = list(evaluations[0]["models"])
+    rows = []
+    for name in names:
+        per_map = {e["map"]: e["models"][name] for e in evaluations}
+        row = {"model_name": name, "model": per_map[evaluations[0]["map"]]["model"]}
+        row["selected"] = bool(per_map[evaluations[0]["map"]]["selected"])
+        for k in MEANS:
+            src = maps if k in ("auc", "average_precision") else evaluations
+            vals = [per_map[e["map"]][k] for e in src]
+            row[f"test_{k}_mean"] = float(np.nanmean(vals)) if len(vals) else float("nan")
+        for k in ("auc", "average_precision"):
+            reps = (
+                np.stack(
+                    [
+                        bootstraps[(bootstraps["map"] == e["map"]) & (bootstraps["model"] == name)][
+                            k
+                        ].to_numpy()
+                        for e in maps
+                    ]
+                )
+                if maps
+                else np.zeros((0, 1))
+            )
+            lo, hi = _interval(reps.mean(axis=0)) if len(maps) else (np.nan, np.nan)
+            row[f"test_{k}_mean_lo"], row[f"test_{k}_mean_hi"] = lo, hi
+        row["test_maps_in_mean"] = len(maps)
+        row["test_maps"] = len(evaluations)
+        for e in evaluations:
+            row[f"auc_{e['map']}"] = per_map[e["map"]]["auc"]
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    if sweep is not None:
+        val = sweep.rename(columns={"point": "model_name"}).drop(columns=["model"])
+        table = table.merge(val, on="model_name", how="left")
+    return table
+
+
+def run(
+    evaluation_jsons: list[str],
+    bootstrap_parquets: list[str],
+    selected_json: str,
+    metrics_jsons: list[str],
+    study_json: str,
+    out_dir: str,
+) -> dict:
+    """summary.csv (selected model per map), models.csv (every model), learning_curve.csv
+    and .png, summary.json; and a child run of the study for this set of maps."""
+    import pandas as pd
+
+    evaluations = sorted((read_json(p) for p in evaluation_jsons), key=lambda e: e["map"])
+    boots = pd.concat(
+        [
+            pd.read_parquet(p).assign(map=Path(p).name.removesuffix(".bootstrap.parquet"))
+            for p in bootstrap_parquets
+        ],
+        ignore_index=True,
+    )
+    chosen = read_json(selected_json)
+    out = Path(out_dir)
+    per_map = pd.DataFrame([{k: v for k, v in e.items() if k != "models"} for e in evaluations])
+    from krocktrav.learn.select import point_row
+
+    trained = pd.DataFrame([point_row(read_json(p)) for p in metrics_jsons])
+    models = model_table(evaluations, boots, trained)
+    sel = models[models["model_name"] == chosen["point"]].iloc[0]
+    curve = learning_curve(models, chosen)
+    files = {
+        "summary.csv": per_map,
+        "models.csv": models,
+        "learning_curve.csv": curve,
+    }
+    for name, table in files.items():
+        with atomic_path(out / name) as tmp:
+            table.to_csv(tmp, index=False)
+    curve_figure(curve, evaluations, out / "learning_curve.png")
+    maps = [e["map"] for e in evaluations]
+    summary = {
+        "maps": maps,
+        "maps_key": hashlib.sha256(",".join(maps).encode()).hexdigest()[:12],
+        "single_class_maps": [e["map"] for e in evaluations if e["single_class"]],
+        "test_maps": len(maps),
+        "test_maps_in_mean": int(sel["test_maps_in_mean"]),
+        "selected": chosen["point"],
+        **{
+            k: float(sel[k])
+            for k in models.columns
+            if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi"))
+        },
+        "files": sorted([*files, "learning_curve.png"]),
+    }
+    write_json(out / "summary.json", summary)
+    _log_run(study_json, summary, out)
+    return summary
+
+
+def learning_curve(models, chosen: dict):
+    """Test AUC of the selected configuration against its share of the training runs."""
+    import pandas as pd
+
+    rows = []
+    for _, r in models.iterrows():
+        if r["model_name"] == chosen["point"]:
+            frac = 1.0
+        elif str(r["model_name"]).startswith("lc"):
+            frac = int(str(r["model_name"])[2:]) / 100
+        else:
+            continue
+        rows.append(
+            {
+                "fraction": frac,
+                "model_name": r["model_name"],
+                "test_auc_mean": r["test_auc_mean"],
+                "test_auc_mean_lo": r["test_auc_mean_lo"],
+                "test_auc_mean_hi": r["test_auc_mean_hi"],
+                "test_maps_in_mean": r["test_maps_in_mean"],
+                "val_auc": r.get("val_auc", np.nan),
+                "train_samples": r.get("train_samples", np.nan),
+            }
+        )
+    return pd.DataFrame(rows).sort_values("fraction").reset_index(drop=True)
+
+
+def curve_figure(curve, evaluations: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 4))
+    f = curve["fraction"].to_numpy() * 100
+    for e in evaluations:
+        if e["single_class"]:
+            continue
+        y = [e["models"][n]["auc"] for n in curve["model_name"]]
+        ax.plot(f, y, color="0.7", lw=0.8)
+    ax.fill_between(f, curve["test_auc_mean_lo"], curve["test_auc_mean_hi"], alpha=0.25, color="C0")
+    n = int(curve["test_maps_in_mean"].iloc[0]) if len(curve) else 0
+    ax.plot(f, curve["test_auc_mean"], "o-", color="C0", label=f"mean over {n} test maps (95%)")
+    if "val_auc" in curve:
+        ax.plot(f, curve["val_auc"], "s--", color="C1", label="validation")
+    ax.set(
+        xscale="log",
+        xlabel="share of the training runs (%)",
+        ylabel="AUC",
+        title="learning curve (grey: each test map)",
+    )
+    ax.set_xticks(f, [f"{v:g}" for v in f])
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+
+def _log_run(study_json: str, summary: dict, out: Path) -> None:
+    """A new child run for this set of maps (never the study run, which stays as trained)."""
+    import mlflow
+
+    from krocktrav.learn import tracking
+
+    study = tracking.open_study(study_json)
+    with tracking.child_run(
+        study,
+        f"evaluation summary ({summary['test_maps']} maps)",
+        {"krocktrav.role": "evaluation-summary", "krocktrav.maps": summary["maps_key"]},
+    ):
+        mlflow.log_params(
+            {"maps": ",".join(summary["maps"])[:6000], "selected": summary["selected"]}
+        )
+        mlflow.log_metrics(
+            tracking.finite(
+                {
+                    k: summary[k]
+                    for k in summary
+                    if k.startswith("test_") and isinstance(summary[k], int | float)
+                }
+            )
+        )
+        for f in summary["files"]:
+            mlflow.log_artifact(str(out / f))
+        mlflow.log_artifact(str(out / "summary.json"))
