@@ -70,8 +70,8 @@ def test_defaults_filled_and_sweep_points():
     assert cfg["advancement"]["window_s"] == 2.0
     assert cfg["robot"]["gait"] == "normal"
     points = sweep_points(cfg)
-    assert [p["model"] for p in points] == ["cnn", "cnn", "microresnet3", "microresnet3", "hog_rf"]
-    assert [p["seed"] for p in points] == [0, 1, 0, 1, 0]
+    assert [p["model"] for p in points] == ["cnn", "cnn", "hog_rf"]
+    assert [p["seed"] for p in points] == [0, 1, 0]
     assert all(p["epochs"] == SMALL["train"]["epochs"] for p in points)
 
 

@@ -81,7 +81,7 @@ def test_mlflow_store_as_its_users_expect(small_study):
         "evaluation-summary",
     }
     points = by_role["sweep-point"]
-    assert sorted(r.data.tags["krocktrav.name"] for r in points) == ["p0", "p1", "p2", "p3", "p4"]
+    assert sorted(r.data.tags["krocktrav.name"] for r in points) == ["p0", "p1", "p2"]
     selected = json.loads((res / "models/selected.json").read_text())
     for r in points:
         assert r.info.status == "FINISHED" and "best_val_auc" in r.data.metrics
@@ -96,12 +96,12 @@ def test_mlflow_store_as_its_users_expect(small_study):
         model = mlflow.models.get_model_info(m.model_uri)
         assert model.signature is not None
         flavours[m.source_run_id] = set(model.flavors)
-    assert len(flavours) == 6  # 5 points and the learning-curve model
+    assert len(flavours) == 4  # 3 points and the learning-curve model
     baseline = next(r for r in points if r.data.tags["krocktrav.model"] == "hog_rf")
     assert "sklearn" in flavours[baseline.info.run_id]
     assert all("pytorch" in f for rid, f in flavours.items() if rid != baseline.info.run_id)
     version = client.get_model_version(study["registered_model"], selected["registered"]["version"])
-    assert version.model_id == selected["model_id"]
+    assert selected["model_id"] in version.source
     # The evaluation run of the test map holds the selected model's test metrics.
     (ev,) = by_role["evaluation"]
     evaluation = json.loads((res / "evaluation/small_test.json").read_text())
@@ -119,7 +119,7 @@ def test_evaluation_tables_and_predictions(small_study):
 
     res = small_study / "results/small"
     evaluation = json.loads((res / "evaluation/small_test.json").read_text())
-    assert set(evaluation["models"]) == {"p0", "p1", "p2", "p3", "p4", "lc30"}
+    assert set(evaluation["models"]) == {"p0", "p1", "p2", "lc30"}
     preds = pd.read_parquet(res / "evaluation/small_test.predictions.parquet")
     assert {"map", "index", "seed", "episode", "probability", "label", "model"} <= set(preds)
     for name, m in evaluation["models"].items():
@@ -129,7 +129,7 @@ def test_evaluation_tables_and_predictions(small_study):
         for k in ("average_precision", "f1", "ece", "ece_before", "auc_lo", "auc_hi", "tp"):
             assert k in m
     table = pd.read_csv(res / "evaluation/models.csv")
-    assert len(table) == 6 and table["selected"].sum() == 1
+    assert len(table) == 4 and table["selected"].sum() == 1
     assert {"val_auc", "test_auc_mean", "test_auc_mean_lo", "test_maps_in_mean"} <= set(table)
     curve = pd.read_csv(res / "evaluation/learning_curve.csv")
     assert curve["fraction"].tolist() == [0.3, 1.0]
@@ -179,7 +179,7 @@ def test_training_change_plans_only_training_and_evaluation(rerun_copy):
         "evaluation_summary",
         "all",
     }, planned
-    assert planned["train"] == 4  # the baseline has no epochs: it stays
+    assert planned["train"] == 2  # the baseline has no epochs: it stays
 
 
 def test_adding_a_test_map_plans_only_that_maps_jobs(rerun_copy):

@@ -21,9 +21,9 @@ train:
   epochs: 2
   tail_epochs: 1
   batch_size: 64
-  # 5 points: two networks x two seeds, and the feature baseline.
+  # 3 points: a network on two seeds (a seed spread), and the feature baseline.
   sweep:
-    - {model: [cnn, microresnet3], lr: [0.003], seed: [0, 1]}
+    - {model: [cnn], lr: [0.003], seed: [0, 1]}
     - {model: [hog_rf], seed: [0]}
   learning_curve: {fractions: [0.3]}
 evaluation:

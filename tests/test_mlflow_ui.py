@@ -1,0 +1,138 @@
+"""The MLflow UI as a user opens it: headless Chromium on the small study's store.
+
+`mlflow ui` on 127.0.0.1 with light settings (one worker, no job runner), Debian's
+Chromium driven by Playwright (its own browser download is unreachable here; .ci/run
+installs `chromium` with apt-get). Skips, saying why, where no browser is installed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+SCREENSHOT = ROOT / "docs/img/mlflow_runs.png"
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def ui(small_study, tmp_path):
+    """`mlflow ui` on the small study's store; stopped by PID after the test."""
+    port = _free_port()
+    db = small_study / "results/small/mlflow.db"
+    env = {
+        **os.environ,
+        "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false",
+        "MLFLOW_DISABLE_TELEMETRY": "true",
+    }
+    log = open(tmp_path / "ui.log", "w")  # noqa: SIM115 (closed below)
+    proc = subprocess.Popen(
+        [str(Path(sys.executable).parent / "mlflow"), "ui", "--backend-store-uri"]
+        + [f"sqlite:///{db}", "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                urllib.request.urlopen(f"{url}/health", timeout=2).read()
+                break
+            except OSError:
+                assert proc.poll() is None, (tmp_path / "ui.log").read_text()[-2000:]
+                assert time.monotonic() < deadline, "mlflow ui did not answer in 120 s"
+                time.sleep(0.5)
+        yield url
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)  # the server and its worker, by process group
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+        log.close()
+
+
+def test_mlflow_ui_shows_study_sweep_and_test_metrics(small_study, ui, tmp_path):
+    chromium = _chromium()
+    if chromium is None:
+        pytest.skip("no Chromium on this machine (Debian: apt-get install chromium; .ci/run does)")
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    import mlflow
+
+    res = small_study / "results/small"
+    study = json.loads((res / "mlflow/study.json").read_text())
+    mlflow.set_tracking_uri(f"sqlite:///{res / 'mlflow.db'}")
+    (ev,) = mlflow.search_runs(
+        [study["experiment_id"]],
+        filter_string="tags.`krocktrav.role` = 'evaluation'",
+        output_format="list",
+    )
+    test_auc = ev.data.metrics["test_auc"]
+    exp = f"{ui}/#/experiments/{study['experiment_id']}"
+    # The UI's own switch to its model-training view (the experiment is tagged for it too).
+    view = "?workflowType=machine_learning"
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+        page = browser.new_page(viewport={"width": 1500, "height": 900})
+        page.goto(f"{exp}/runs{view}")
+        page.get_by_text("study", exact=True).first.wait_for(timeout=60000)
+        assert page.get_by_text("Model training").first.is_visible()
+        assistant = page.locator("[data-component-id='mlflow.assistant.chat_panel.close']")
+        if assistant.count():
+            assistant.first.click()
+        # Unfold the study run: its children are the sweep points and the evaluations.
+        row = page.locator("[role=row]", has_text="study").first
+        row.locator("button[data-component-id*='runnamecellrenderer']").first.click()
+        for name in ("p0 cnn", "p1 cnn", "p2 hog_rf", "lc30 cnn", "evaluate small_test"):
+            page.get_by_text(name).first.wait_for(timeout=30000)
+        SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=tmp_path / "runs.png")
+        # The selected model's test metrics, in the evaluation run's own page.
+        page.goto(f"{exp}/runs/{ev.info.run_id}{view}")
+        page.get_by_text("test_auc", exact=True).first.wait_for(timeout=60000)
+        body = page.inner_text("body")
+        assert f"{test_auc:.3f}"[:5] in body, body[:3000]
+        assert "test_average_precision" in body and "test_ece" in body
+        page.screenshot(path=tmp_path / "evaluation.png")
+        browser.close()
+    assert (tmp_path / "runs.png").stat().st_size > 10_000
+    if os.environ.get("KROCK_UPDATE_SCREENSHOTS"):
+        shutil.copy(tmp_path / "runs.png", SCREENSHOT)
+        shutil.copy(tmp_path / "evaluation.png", SCREENSHOT.with_name("mlflow_evaluation.png"))
