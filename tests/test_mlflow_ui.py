@@ -120,7 +120,7 @@ def test_mlflow_ui_shows_study_sweep_and_test_metrics(small_study, ui, tmp_path)
         # Unfold the study run: its children are the sweep points and the evaluations.
         row = page.locator("[role=row]", has_text="study").first
         row.locator("button[data-component-id*='runnamecellrenderer']").first.click()
-        for name in ("p0 cnn", "p1 cnn", "p2 hog_rf", "lc30 cnn", "evaluate small_test"):
+        for name in ("p0 cnn", "p1 cnn", "p2 hog_rf", "lc30 ", "selection", "evaluate small_test"):
             page.get_by_text(name).first.wait_for(timeout=30000)
         SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=tmp_path / "runs.png")

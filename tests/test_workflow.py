@@ -97,9 +97,9 @@ def test_mlflow_store_as_its_users_expect(small_study):
         assert model.signature is not None
         flavours[m.source_run_id] = set(model.flavors)
     assert len(flavours) == 4  # 3 points and the learning-curve model
-    baseline = next(r for r in points if r.data.tags["krocktrav.model"] == "hog_rf")
-    assert "sklearn" in flavours[baseline.info.run_id]
-    assert all("pytorch" in f for rid, f in flavours.items() if rid != baseline.info.run_id)
+    model_of = {r.info.run_id: r.data.tags.get("krocktrav.model") for r in runs}
+    for run_id, f in flavours.items():
+        assert ("sklearn" if model_of[run_id] == "hog_rf" else "pytorch") in f
     version = client.get_model_version(study["registered_model"], selected["registered"]["version"])
     assert selected["model_id"] in version.source
     # The evaluation run of the test map holds the selected model's test metrics.
