@@ -25,9 +25,16 @@ dataset:
   validation_by: runs
   validation_fraction: 0.1
 train:
-  epochs: 4
+  # The thesis schedule, shortened to the 2-core budget: 2 one-cycle epochs, 1 low-rate
+  # epoch (benchmarks/train_speed.py sizes it).
+  epochs: 2
   tail_epochs: 1
   batch_size: 128
+  # 8 points: the thesis's MicroResNet7x7-SE over two learning rates and two seeds (the
+  # seed spread tells a tie from a win), its 3x3 variant, the wheeled-robot paper's CNN,
+  # and the HOG + random-forest baseline on two seeds.
   sweep:
-    - {model: [microresnet7_se, microresnet3, cnn], lr: [0.001, 0.003], seed: [0]}
-    - {model: [hog_rf], seed: [0]}
+    - {model: [microresnet7_se], lr: [0.001, 0.003], seed: [0, 1]}
+    - {model: [microresnet3, cnn], lr: [0.001], seed: [0]}
+    - {model: [hog_rf], seed: [0, 1]}
+  learning_curve: {fractions: [0.1, 0.3]}

@@ -355,3 +355,17 @@ def test_select_writes_relative_paths_and_copies_the_best_seed(tmp_path):
     assert (tmp_path / "models/selected/model.pt").read_bytes() == b"p1"
     assert "seed spread" in chosen["note"]
     assert pd.read_csv(tmp_path / "s.csv")["point"].tolist() == ["p0", "p1"]
+
+
+def test_validation_by_maps_overlay_holds_out_whole_training_maps():
+    from krocktrav.world import spec
+
+    cfg = yaml.safe_load((ROOT / "config.yaml").read_text())
+    over = yaml.safe_load((ROOT / "configs/validation_by_maps.yaml").read_text())
+    for k, v in over.items():
+        cfg[k] = {**cfg[k], **v} if isinstance(v, dict) else v
+    cfg = kconfig.validate(cfg)
+    names = list(spec.catalog(ROOT / cfg["maps_dir"]))
+    r = roles(names, cfg["maps"], cfg["dataset"]["validation_by"])
+    assert r["validation"] == sorted(over["maps"]["validation"])
+    assert not set(r["validation"]) & set(r["train"]) and len(r["train"]) >= 20

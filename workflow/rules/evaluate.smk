@@ -23,7 +23,7 @@ rule evaluate:
         "post"
     conda:
         "../../envs/learning.yaml"
-    threads: config["train"]["threads"]
+    threads: config["evaluation"]["threads"]
     resources:
         mem_mb=3000,
     params:
@@ -45,7 +45,9 @@ rule evaluation_summary:
     input:
         code=code("evaluation-summary"),
         evaluations=expand(f"{R}/evaluation/{{map}}.json", map=ROLES["test"]),
-        bootstraps=expand(f"{R}/evaluation/{{map}}.bootstrap.parquet", map=ROLES["test"]),
+        bootstraps=expand(
+            f"{R}/evaluation/{{map}}.bootstrap.parquet", map=ROLES["test"]
+        ),
         metrics=expand(f"{R}/models/{{name}}/metrics.json", name=MODELS),
         selected=f"{R}/models/selected.json",
         study=f"{R}/mlflow/study.json",

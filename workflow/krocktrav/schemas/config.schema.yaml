@@ -155,7 +155,7 @@ properties:
           min_samples_leaf: {type: integer, minimum: 1, default: 2}
           cell_px: {type: integer, minimum: 2, default: 16, description: "HOG cell side (px); 2x2-cell blocks; 65 px patches: 4x4 cells, 324 features"}
           orientations: {type: integer, minimum: 2, default: 9}
-      threads: {type: integer, minimum: 1, default: 2, description: "CPU threads per training or evaluation job"}
+      threads: {type: integer, minimum: 1, default: 1, description: "CPU threads per training job: one thread per job, jobs side by side, uses 2 cores better than 2 threads per job and never collapses when cores are shared"}
       device: {type: string, enum: [auto, cpu, cuda], default: auto, description: "auto: the GPU when one is present, else the CPU (deterministic there)"}
       sweep:
         type: array
@@ -209,5 +209,6 @@ properties:
     default: {}
     description: evaluation of every model of the sweep on each test map (one job per map)
     properties:
+      threads: {type: integer, minimum: 1, default: 1, description: "CPU threads per evaluation job (one job per test map)"}
       bootstrap: {type: integer, minimum: 50, default: 1000, description: "resamples of whole runs for the 95% intervals"}
       threshold: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "calibrated probability above which a patch is called traversable (accuracy, precision, recall, F1, confusion matrix)"}
