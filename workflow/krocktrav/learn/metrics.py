@@ -12,12 +12,17 @@ import numpy as np
 from sklearn import metrics as skm
 
 
-def auc(labels: np.ndarray, scores: np.ndarray) -> float:
-    """Area under the ROC curve (tied scores count half); NaN for a single class."""
+def _ranking(score, labels: np.ndarray, scores: np.ndarray) -> float:
+    """A scikit-learn ranking score; NaN for a single class (it is undefined there)."""
     labels = np.asarray(labels).astype(bool)
     if labels.all() or not labels.any():
         return float("nan")
-    return float(skm.roc_auc_score(labels, np.asarray(scores, np.float64)))
+    return float(score(labels, np.asarray(scores, np.float64)))
+
+
+def auc(labels: np.ndarray, scores: np.ndarray) -> float:
+    """Area under the ROC curve (tied scores count half); NaN for a single class."""
+    return _ranking(skm.roc_auc_score, labels, scores)
 
 
 def roc_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -28,10 +33,7 @@ def roc_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.nd
 
 def average_precision(labels: np.ndarray, scores: np.ndarray) -> float:
     """Area under the precision-recall curve (step-wise); NaN for a single class."""
-    labels = np.asarray(labels).astype(bool)
-    if labels.all() or not labels.any():
-        return float("nan")
-    return float(skm.average_precision_score(labels, np.asarray(scores, np.float64)))
+    return _ranking(skm.average_precision_score, labels, scores)
 
 
 def pr_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
