@@ -142,7 +142,8 @@ def main() -> None:
     evaluate += a.test_maps * a.job_overhead_s
     print(f"\nsweep of {len(points)} points ({', '.join(p['model'] for p in points)}):")
     for i, (p, s) in enumerate(zip(points, sweep, strict=True)):
-        print(f"  p{i} {p['model']:<16} lr {p['lr']:<7g} seed {p['seed']}: {s:6.0f} s")
+        lr = f"{p['lr']:g}" if p["lr"] else "-"
+        print(f"  p{i} {p['model']:<16} lr {lr:<7} seed {p['seed']}: {s:6.0f} s")
     total = (sum(sweep) + sum(curve) + evaluate) / slots
     print(
         f"estimated wall time on {a.cores} cores ({threads} threads per job): sweep "

@@ -284,10 +284,14 @@ def test_sweep_grid_expands_in_order_and_counts_the_baseline_once():
         ("cnn", 1e-3, 1),
         ("cnn", 3e-3, 0),
         ("cnn", 3e-3, 1),
-        ("hog_rf", 1e-3, 0),
-        ("hog_rf", 1e-3, 1),
+        ("hog_rf", None, 0),  # the network keys of the baseline are null
+        ("hog_rf", None, 1),
     ]
     assert all(set(p) == set(train.HYPERPARAMETERS) for p in points)
+    # Changing a network setting leaves the baseline's points as they are (no rerun).
+    cfg["train"]["epochs"] = 7
+    again = kconfig.sweep_points(kconfig.validate(cfg))
+    assert again[4:] == points[4:] and again[0] != points[0]
 
 
 @pytest.mark.parametrize(

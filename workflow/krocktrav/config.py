@@ -95,9 +95,12 @@ _NOT_HYPERPARAMETERS = ("sweep", "threads", "device", "learning_curve")
 _BASELINE_KEYS = ("model", "seed", "baseline")
 
 
-def _effective(point: dict) -> str:
-    keys = _BASELINE_KEYS if point["model"] == "hog_rf" else sorted(point)
-    return json.dumps({k: point[k] for k in keys}, sort_keys=True)
+def _effective(point: dict) -> dict:
+    """The point as it is trained: the baseline's network keys are null, so that changing
+    a network setting (epochs, lr, ...) neither reruns nor duplicates the baseline."""
+    if point["model"] != "hog_rf":
+        return point
+    return {k: (v if k in _BASELINE_KEYS else None) for k, v in point.items()}
 
 
 def sweep_points(config: dict) -> list[dict]:
@@ -110,8 +113,8 @@ def sweep_points(config: dict) -> list[dict]:
     for grid in config["train"]["sweep"]:
         axes = [a for a in GRID_AXES if a in grid]
         for values in itertools.product(*(grid[a] for a in axes)):
-            point = {**base, **dict(zip(axes, values, strict=True))}
-            key = _effective(point)
+            point = _effective({**base, **dict(zip(axes, values, strict=True))})
+            key = json.dumps(point, sort_keys=True)
             if key not in seen:
                 seen.add(key)
                 points.append(point)
@@ -120,4 +123,4 @@ def sweep_points(config: dict) -> list[dict]:
 
 def configuration_key(point: dict) -> str:
     """A point's configuration without its seed: points that differ only by seed share it."""
-    return _effective({**point, "seed": None})
+    return json.dumps(_effective({**point, "seed": None}), sort_keys=True)
