@@ -28,7 +28,7 @@ default-resources:
 #         trajectory picture; 2 maps a job (full study: 2 maps x 2 seeds x 25 episodes,
 #         about 2-3 minutes on 2 cores)
 #   prep: calibrate + every map's patches + dataset, mlflow_init riding along
-#   post: select + every evaluation, with the contact sheet and the drops summary
+#   post: select + learning curve + every evaluation, with the contact sheet and the drops summary
 # Training stays one SLURM job per sweep point: each is minutes and they run in parallel.
 # A new small rule belongs in one of these groups (or it costs a SLURM job of its own).
 group-components:

@@ -102,6 +102,10 @@ rule learning_curve:
         f"{R}/logs/train/lc{{pct}}.log",
     benchmark:
         f"{R}/benchmarks/train/lc{{pct}}.tsv"
+    # Between select and evaluate, which are in this group: a job outside it would sit
+    # between two jobs of one group, which Snakemake refuses.
+    group:
+        "post"
     conda:
         "../../envs/learning.yaml"
     threads: config["train"]["threads"]
