@@ -168,7 +168,7 @@ def _study_through_slurm(tmp_path, uri):
     evaluation = json.loads((results / "evaluation/small_test.json").read_text())
     assert 0.0 <= evaluation["auc"] <= 1.0
     selected = json.loads((results / "models/selected.json").read_text())
-    for point in (0, 1):
+    for point in (0, 1, 2):
         assert (results / f"models/p{point}/model.pt").stat().st_size > 0
     # The jobs logged to the server, not to a SQLite file of their own.
     assert json.loads((results / "mlflow/study.json").read_text())["tracking_uri"] == uri
@@ -177,13 +177,18 @@ def _study_through_slurm(tmp_path, uri):
 
     mlflow.set_tracking_uri(uri)
     run = mlflow.get_run(selected["run_id"])
-    assert run.data.metrics["test_auc_small_test"] == pytest.approx(evaluation["auc"])
+    (ev,) = mlflow.search_runs(
+        [run.info.experiment_id],
+        output_format="list",
+        filter_string="tags.`krocktrav.role` = 'evaluation'",
+    )
+    assert ev.data.metrics["test_auc"] == pytest.approx(evaluation["auc"], nan_ok=True)
     points = mlflow.search_runs(
         [run.info.experiment_id],
         output_format="list",
         filter_string="tags.`krocktrav.role` = 'sweep-point'",
     )
-    assert len(points) == 2
+    assert len(points) == 3
 
     # Every job but the `all` target ran in a SLURM job: Snakemake prints `localrule` for
     # what it runs itself, and the executor logs each sbatch submission.
