@@ -1,5 +1,7 @@
-# Conda environment for the learning rules (snakemake --sdm conda).
-# Pins equal pyproject.toml's (tests/test_envs.py checks it).
+# Conda environment for the learning rules (mlflow_init, train, select, evaluate, evaluation_summary) (snakemake --sdm conda).
+# It lists only what those rules' commands import (tests/test_envs.py checks it, and that
+# the pins equal pyproject.toml's). The package itself is installed without its
+# dependencies by learning.post-deploy.sh. Untested here: our machines have no conda.
 name: krocktrav-learning
 channels: [conda-forge]
 dependencies:
@@ -11,8 +13,7 @@ dependencies:
       - pandas==3.1.2
       - pyarrow==26.0.1
       - mlflow==3.18.0
+      - scikit-learn==1.9.1
       - matplotlib==3.11.2
       - pyyaml==6.0.4
       - jsonschema==4.26.0
-      # The package itself (its CLI is what every rule calls).
-      - -e ..

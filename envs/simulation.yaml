@@ -1,5 +1,7 @@
-# Conda environment for the simulation rules (snakemake --sdm conda).
-# Pins equal pyproject.toml's (tests/test_envs.py checks it).
+# Conda environment for the simulation rules (simulate, poses, advancement, calibrate, drops_summary, patches) (snakemake --sdm conda).
+# It lists only what those rules' commands import (tests/test_envs.py checks it, and that
+# the pins equal pyproject.toml's). The package itself is installed without its
+# dependencies by simulation.post-deploy.sh. Untested here: our machines have no conda.
 name: krocktrav-simulation
 channels: [conda-forge]
 dependencies:
@@ -16,5 +18,3 @@ dependencies:
       - opencv-python-headless==5.1.0.95
       - pyyaml==6.0.4
       - jsonschema==4.26.0
-      # The package itself (its CLI is what every rule calls).
-      - -e ..

@@ -39,3 +39,37 @@ def test_every_rule_has_a_conda_env_that_exists():
         for line in text.splitlines():
             if line.strip().startswith('"../../envs/'):
                 assert (smk.parent / line.strip().strip('"')).resolve().exists(), line
+
+
+# The module a distribution provides, where its import name differs from its pip name.
+IMPORT_NAMES = {
+    "opencv-python-headless": ["cv2"],
+    "pyyaml": ["yaml"],
+    "scikit-learn": ["sklearn"],
+    "scikit-image": ["skimage"],
+    "mcap-protobuf-support": ["mcap_protobuf"],
+    "foxglove-sdk": ["foxglove"],
+    "pybullet": ["pybullet", "pybullet_utils"],
+    "matplotlib": ["matplotlib", "PIL"],  # pillow comes with matplotlib
+}
+
+
+def test_each_rule_env_provides_what_its_command_imports():
+    """The conda env of a rule lists every third-party module its command's code imports."""
+    import re
+
+    from krocktrav import deps
+
+    for smk in sorted((ROOT / "workflow/rules").glob("*.smk")):
+        parts = re.split(r"^rule (\w+):\n", smk.read_text(), flags=re.M)
+        for rule, body in zip(parts[1::2], parts[2::2], strict=True):
+            env = re.search(r'"\.\./\.\./(envs/\w+\.yaml)"', body)
+            command = re.search(r"krocktrav ([a-z-]+)", body)
+            assert env and command, f"rule {rule}: a conda env and a krocktrav command"
+            deps_ = yaml.safe_load((ROOT / env.group(1)).read_text())["dependencies"]
+            pip = next(d["pip"] for d in deps_ if isinstance(d, dict) and "pip" in d)
+            provided = set()
+            for name in _pins(pip):
+                provided |= set(IMPORT_NAMES.get(name, [name.replace("-", "_")]))
+            missing = deps.third_party_imports(command.group(1)) - provided
+            assert not missing, f"rule {rule}: {env.group(1)} lacks {sorted(missing)}"

@@ -103,3 +103,21 @@ def command_modules(command: str) -> list[str]:
     for module in _imports(handlers[command]):
         files |= _closure(module)
     return sorted(str(f) for f in files)
+
+
+def third_party_imports(command: str) -> set[str]:
+    """Top-level names of the non-standard-library modules `krocktrav <command>` may import
+    (e.g. 'numpy', 'cv2'): what the conda env of its rule must provide."""
+    import sys
+
+    out: set[str] = set()
+    for f in command_modules(command):
+        for node in ast.walk(ast.parse(Path(f).read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            else:
+                continue
+            out |= {n.split(".")[0] for n in names}
+    return {n for n in out if n != PACKAGE and n not in sys.stdlib_module_names}

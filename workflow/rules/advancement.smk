@@ -56,7 +56,7 @@ rule trajectories:
     group:
         "sim"
     conda:
-        "../../envs/terrain.yaml"
+        "../../envs/data.yaml"
     params:
         window=config["advancement"]["window_s"],
     shell:

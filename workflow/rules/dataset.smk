@@ -11,7 +11,7 @@ rule dataset:
     group:
         "prep"
     conda:
-        "../../envs/simulation.yaml"
+        "../../envs/data.yaml"
     params:
         # Only what decides the training and validation sets: adding a test map changes
         # nothing here.
@@ -38,7 +38,7 @@ rule test_set:
     group:
         "prep"
     conda:
-        "../../envs/simulation.yaml"
+        "../../envs/data.yaml"
     params:
         dir=lambda w, input: os.path.dirname(input.patches[0]),
     shell:
@@ -62,7 +62,7 @@ rule dataset_card:
     group:
         "post"
     conda:
-        "../../envs/learning.yaml"
+        "../../envs/data.yaml"
     params:
         cfg=cfg("dataset"),
         dirs=lambda w, input: patch_dirs(input.patches),

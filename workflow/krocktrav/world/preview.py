@@ -14,13 +14,15 @@ from krocktrav.world.heightmap import Heightmap
 
 
 def hillshade(hm: Heightmap, azimuth_deg: float = 315.0, altitude_deg: float = 45.0) -> np.ndarray:
-    """uint8 shaded relief, north (+y) up, for previews."""
-    gy, gx = np.gradient(hm.heights.astype(np.float64), hm.resolution)
-    slope = np.arctan(np.hypot(gx, gy))
-    aspect = np.arctan2(-gx, gy)
-    az, alt = np.radians(azimuth_deg), np.radians(altitude_deg)
-    shade = np.sin(alt) * np.cos(slope) + np.cos(alt) * np.sin(slope) * np.cos(az - aspect)
-    return (np.clip(shade, 0, 1) * 255).astype(np.uint8)[::-1]
+    """uint8 shaded relief, north (+y) up, for previews (matplotlib's LightSource, true
+    vertical scale: the map's own resolution in x and y)."""
+    from matplotlib.colors import LightSource
+
+    north_up = hm.heights[::-1].astype(np.float64)
+    shade = LightSource(azdeg=azimuth_deg, altdeg=altitude_deg).hillshade(
+        north_up, dx=hm.resolution, dy=hm.resolution
+    )
+    return (np.clip(shade, 0, 1) * 255).astype(np.uint8)
 
 
 def preview_image(hm: Heightmap) -> np.ndarray:

@@ -1,0 +1,17 @@
+# Conda environment for the dataset and figure rules (dataset, test_set, dataset_card, trajectories) (snakemake --sdm conda).
+# It lists only what those rules' commands import (tests/test_envs.py checks it, and that
+# the pins equal pyproject.toml's). The package itself is installed without its
+# dependencies by data.post-deploy.sh. Untested here: our machines have no conda.
+name: krocktrav-data
+channels: [conda-forge]
+dependencies:
+  - python=3.11
+  - pip
+  - pip:
+      - numpy==2.4.6
+      - pandas==3.1.2
+      - pyarrow==26.0.1
+      - opencv-python-headless==5.1.0.95
+      - matplotlib==3.11.2
+      - pyyaml==6.0.4
+      - jsonschema==4.26.0
