@@ -205,3 +205,28 @@ def test_killed_campaign_finishes_with_rerun_incomplete(tmp_path):
     for t in targets:
         df, meta = read_mcap(work / t)
         assert len(meta["episodes"]) == 4
+
+
+EVIL_NAMES = [
+    "evil$(touch X).yaml",
+    "evil`touch X`.yaml",
+    "evil|touch X|.yaml",
+    "evil&touch X&.yaml",
+    "ev il.yaml",
+    "...yaml",
+]
+
+
+def test_map_names_that_could_reach_a_shell_are_refused(tmp_path):
+    """A spec whose file name is not a safe map name stops the workflow at parse time,
+    naming the file; nothing in the name is ever run."""
+    work = copy_project(tmp_path)
+    flat = (work / "tests/maps/small_flat.yaml").read_text()
+    for name in EVIL_NAMES:
+        spec = work / "tests/maps" / name
+        spec.write_text(flat)
+        res = snakemake(work, "results/small/terrain/small_flat.npy", "-c1", "--configfile", SMALL)
+        spec.unlink()
+        out = res.stdout + res.stderr
+        assert res.returncode != 0 and name in out and "must match" in out, out[-2000:]
+        assert not (work / "X").exists() and not (work / "tests/maps/X").exists()

@@ -66,7 +66,37 @@ def validate(config: dict, source: str = "config", partial: bool = False) -> dic
         lines = [f"{source}: {_key(e)}: {e.message}" for e in errors]
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines))
     _fill_defaults(config, schema)
+    problems = _cross_checks(config)
+    if problems:
+        lines = [f"{source}: {p}" for p in problems]
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(lines))
     return config
+
+
+def _cross_checks(config: dict) -> list[str]:
+    """What a schema cannot say: relations between keys, and folders that must not be '/'."""
+    out = []
+    for key in ("results", "maps_dir"):
+        if key in config and Path(config[key]).resolve() == Path("/"):
+            out.append(f"key '{key}': {config[key]!r} is the filesystem root; use a folder")
+    sim, adv = config.get("simulation"), config.get("advancement")
+    if sim:
+        if sim["settle_s"] >= sim["episode_s"]:
+            out.append(
+                f"key 'simulation.settle_s': {sim['settle_s']} s is not shorter than "
+                f"simulation.episode_s ({sim['episode_s']} s): the robot would never walk"
+            )
+        for key in ("seeds", "calibration_seeds"):
+            if len(set(sim[key])) != len(sim[key]):
+                out.append(f"key 'simulation.{key}': {sim[key]} repeats a seed")
+    if sim and adv:
+        walk = sim["episode_s"] - sim["settle_s"]
+        if adv["window_s"] >= walk:
+            out.append(
+                f"key 'advancement.window_s': {adv['window_s']} s does not fit in an episode's "
+                f"walking time (simulation.episode_s - settle_s = {walk:g} s)"
+            )
+    return out
 
 
 def load(path: str | os.PathLike) -> dict:

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, write_json, write_parquet
+from krocktrav.io import read_json, read_parquet, write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
 DROP_REASONS = ("settle", "flipped", "edge", "window_past_end")
@@ -95,7 +95,7 @@ def totals(per_episode: pd.DataFrame) -> dict[str, int]:
 
 
 def run(cfg: dict, logs_parquet: str, heightmap_path: str, out_parquet: str, drops_json: str):
-    df = pd.read_parquet(logs_parquet)
+    df = read_parquet(logs_parquet)
     if df.empty:
         raise DataError(f"{logs_parquet}: log has no rows")
     hm = Heightmap.load(heightmap_path, mmap=True)

@@ -11,7 +11,7 @@ import pandas as pd
 
 from krocktrav.data.advancement import clean
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, write_json
+from krocktrav.io import read_json, read_parquet, write_json
 from krocktrav.world.heightmap import Heightmap
 
 CALIBRATION_WINDOWS_S = (1.0, 2.0, 3.0)
@@ -19,7 +19,7 @@ CALIBRATION_WINDOWS_S = (1.0, 2.0, 3.0)
 
 def calibrate(cfg: dict, logs_parquets: list[str], heightmap_path: str, out_json: str) -> dict:
     """Flat-ground advancement per window: the patch size and default threshold come from it."""
-    df = pd.concat([pd.read_parquet(p) for p in logs_parquets], ignore_index=True)
+    df = pd.concat([read_parquet(p) for p in logs_parquets], ignore_index=True)
     if df.empty:
         raise DataError(f"calibration logs {logs_parquets} have no rows")
     bounds = Heightmap.load(heightmap_path, mmap=True).bounds

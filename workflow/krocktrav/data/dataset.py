@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import atomic_path, read_json, write_json, write_parquet
+from krocktrav.io import atomic_path, read_json, read_npy, read_parquet, write_json, write_parquet
 
 log = logging.getLogger(__name__)
 
@@ -72,9 +72,9 @@ def _read_map(d: Path) -> tuple[pd.DataFrame, dict]:
     for f in ("samples.parquet", "geometry.json", "patches.npy"):
         if not (d / f).exists():
             raise MissingFileError(f"patch folder {d} has no {f} (run `krocktrav patches` first)")
-    s = pd.read_parquet(d / "samples.parquet")
+    s = read_parquet(d / "samples.parquet")
     geo = read_json(d / "geometry.json")
-    n = np.load(d / "patches.npy", mmap_mode="r").shape[0]
+    n = read_npy(d / "patches.npy", mmap=True).shape[0]
     if n != len(s):
         raise DataError(f"{d}: patches.npy has {n} patches but samples.parquet {len(s)} rows")
     if len(s) and (s["map"].astype(str) != d.name).any():
@@ -217,7 +217,7 @@ def card(cfg: dict, split_parquets: list[str], patch_dirs: list[str], out_dir: s
     dcfg = cfg["dataset"]
     by_map, geos = _read_maps(patch_dirs)
     shared = _check_geometry(geos)
-    splits = {Path(p).stem: pd.read_parquet(p) for p in split_parquets}
+    splits = {Path(p).stem: read_parquet(p) for p in split_parquets}
     for need in ("train", "validation"):
         if need not in splits:
             raise DataError(f"dataset card: no {need}.parquet among {split_parquets}")
@@ -396,7 +396,7 @@ class PatchSet:
 
     def __init__(self, samples: pd.DataFrame | str | Path, patch_dirs: dict[str, str] | list[str]):
         if not isinstance(samples, pd.DataFrame):
-            samples = pd.read_parquet(samples)
+            samples = read_parquet(samples)
         self.samples = samples.reset_index(drop=True)
         if not isinstance(patch_dirs, dict):
             patch_dirs = {Path(d).name: str(d) for d in patch_dirs}
@@ -404,9 +404,7 @@ class PatchSet:
         missing = [m for m in maps if m not in patch_dirs]
         if missing:
             raise DataError(f"patch sets: no patch folder given for maps {missing}")
-        self._arrays = {
-            m: np.load(Path(patch_dirs[m]) / "patches.npy", mmap_mode="r") for m in maps
-        }
+        self._arrays = {m: read_npy(Path(patch_dirs[m]) / "patches.npy", mmap=True) for m in maps}
         shapes = {a.shape[1:] for a in self._arrays.values()}
         if len(shapes) > 1:
             raise DataError(f"patch arrays of {list(self._arrays)} differ in shape: {shapes}")

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import write_json, write_npy, write_parquet
+from krocktrav.io import read_npy, read_parquet, write_json, write_npy, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
 # A patch pixel is inside the map when its map coordinate lies in [0, n - 1] up to this
@@ -263,7 +263,7 @@ def _read_runs(paths: list[str]) -> tuple[pd.DataFrame, list[str]]:
     for p in paths:
         if not Path(p).exists():
             raise MissingFileError(f"advancement table {p} does not exist")
-        f = pd.read_parquet(p)
+        f = read_parquet(p)
         (frames if len(f) else empty).append(f if len(f) else str(p))
     df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     return df, empty
@@ -357,6 +357,6 @@ def run(
 def load(patch_dir: str | os.PathLike, mmap: bool = True) -> tuple[np.ndarray, pd.DataFrame]:
     d = Path(patch_dir)
     return (
-        np.load(d / "patches.npy", mmap_mode="r" if mmap else None),
-        pd.read_parquet(d / "samples.parquet"),
+        read_npy(d / "patches.npy", mmap=mmap),
+        read_parquet(d / "samples.parquet"),
     )

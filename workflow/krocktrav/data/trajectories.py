@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from krocktrav.io import atomic_path
+from krocktrav.io import atomic_path, read_parquet
 from krocktrav.world.heightmap import Heightmap
 
 
@@ -24,7 +24,7 @@ def trajectories(
     from krocktrav.world.preview import hillshade
 
     hm = Heightmap.load(heightmap_path)
-    frames = [pd.read_parquet(p) for p in advancement_parquets]
+    frames = [read_parquet(p) for p in advancement_parquets]
     df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     xmin, xmax, ymin, ymax = hm.bounds
     aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)

@@ -9,10 +9,12 @@ required: [maps]
 properties:
   maps_dir:
     type: string
+    minLength: 1
     default: maps
     description: folder of map specs (one YAML per map)
   results:
     type: string
+    minLength: 1
     default: results
     description: folder for every output
   maps:
@@ -45,12 +47,14 @@ properties:
         type: array
         items: {type: integer, minimum: 0}
         minItems: 1
+        uniqueItems: true
         default: [0]
         description: one simulation job per map and seed
       calibration_seeds:
         type: array
         items: {type: integer, minimum: 0}
         minItems: 1
+        uniqueItems: true
         default: [0]
       episodes_per_job: {type: integer, minimum: 1, default: 10}
       episode_s: {type: number, exclusiveMinimum: 0, default: 10.0, description: simulated seconds per episode}

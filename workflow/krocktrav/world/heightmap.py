@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import read_json, write_json, write_npy
+from krocktrav.io import read_json, read_npy, write_json, write_npy
 
 # Generation refuses maps above this many samples (about 1.6 GB of float32 scratch space).
 MAX_GENERATED_SAMPLES = 50_000_000
@@ -113,10 +113,15 @@ class Heightmap:
         if not npy_path.exists():
             raise MissingFileError(f"heightmap {npy_path} does not exist")
         info = read_json(sidecar(npy_path))
-        heights = np.load(npy_path, mmap_mode="r" if mmap else None)
-        if list(heights.shape) != info["shape"]:
-            raise DataError(f"{npy_path}: shape {heights.shape} != {info['shape']} in its .json")
-        return cls(heights, info["resolution_m"], tuple(info["origin_m"]), info.get("meta", {}))
+        heights = read_npy(npy_path, mmap=mmap)
+        try:
+            if list(heights.shape) != info["shape"]:
+                raise DataError(f"shape {heights.shape} != {info['shape']} in its .json")
+            return cls(heights, info["resolution_m"], tuple(info["origin_m"]), info.get("meta", {}))
+        except KeyError as e:
+            raise DataError(f"{sidecar(npy_path)}: sidecar has no {e}") from e
+        except DataError as e:
+            raise DataError(f"{npy_path}: {e}") from e
 
 
 def sidecar(npy_path: str | os.PathLike) -> Path:
