@@ -68,8 +68,19 @@ def snakemake(workdir: Path, *args: str, timeout: float = 900) -> subprocess.Com
 
 @pytest.fixture(scope="session")
 def small_study(tmp_path_factory) -> Path:
-    """The small config run to completion once, in a fresh copy of the project."""
+    """The small config run to completion once, in a fresh copy of the project.
+
+    Every job runs shadowed (`shadow: minimal`): in a folder holding only its declared
+    inputs, so a job that reads a file its rule does not declare fails the whole suite."""
     work = copy_project(tmp_path_factory.mktemp("small_study"))
-    result = snakemake(work, "--cores", "2", "--configfile", "tests/configs/small.yaml")
+    result = snakemake(
+        work,
+        "--cores",
+        "2",
+        "--configfile",
+        "tests/configs/small.yaml",
+        "--config",
+        "shadow=minimal",
+    )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-5000:]
     return work

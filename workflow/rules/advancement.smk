@@ -11,6 +11,8 @@ rule advancement:
         f"{R}/logs/advancement/{{map}}/seed{{seed}}.log",
     group:
         "sim"
+    shadow:
+        SHADOW
     conda:
         "../../envs/simulation.yaml"
     params:
@@ -35,6 +37,8 @@ rule drops_summary:
         f"{R}/logs/drops_summary.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/simulation.yaml"
     shell:
@@ -55,6 +59,8 @@ rule trajectories:
         f"{R}/logs/trajectories/{{map}}.log",
     group:
         "sim"
+    shadow:
+        SHADOW
     conda:
         "../../envs/data.yaml"
     params:

@@ -10,6 +10,8 @@ rule calibrate:
         f"{R}/logs/calibrate.log",
     group:
         "prep"
+    shadow:
+        SHADOW
     conda:
         "../../envs/simulation.yaml"
     params:

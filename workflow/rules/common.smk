@@ -35,6 +35,9 @@ config.clear()
 config.update(_checked)
 
 R = config["results"]
+# Isolation check (tests): with `shadow: minimal` every job runs in a folder holding only
+# its declared inputs, so a job that reads an undeclared file fails.
+SHADOW = config["shadow"]
 try:
     MAPS = kspec.catalog(config["maps_dir"])
     URDF = str(resolve_urdf(config["robot"]["urdf"]))

@@ -10,6 +10,8 @@ rule dataset:
         f"{R}/logs/dataset.log",
     group:
         "prep"
+    shadow:
+        SHADOW
     conda:
         "../../envs/data.yaml"
     params:
@@ -37,6 +39,8 @@ rule test_set:
         f"{R}/logs/test_set/{{map}}.log",
     group:
         "prep"
+    shadow:
+        SHADOW
     conda:
         "../../envs/data.yaml"
     params:
@@ -61,6 +65,8 @@ rule dataset_card:
         f"{R}/logs/dataset_card.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/data.yaml"
     params:

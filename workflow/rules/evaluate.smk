@@ -15,6 +15,8 @@ rule evaluate:
         f"{R}/benchmarks/evaluate/{{map}}.tsv"
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     threads: config["train"]["threads"]
@@ -41,6 +43,8 @@ rule evaluation_summary:
         f"{R}/logs/evaluation_summary.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     shell:

@@ -18,6 +18,8 @@ rule patches:
         f"{R}/benchmarks/patches/{{map}}.tsv"
     group:
         "prep"
+    shadow:
+        SHADOW
     conda:
         "../../envs/simulation.yaml"
     resources:

@@ -8,6 +8,8 @@ rule poses:
         f"{R}/logs/poses/{{map}}/seed{{seed}}.log",
     group:
         "sim"
+    shadow:
+        SHADOW
     conda:
         "../../envs/simulation.yaml"
     resources:

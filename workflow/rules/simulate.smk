@@ -12,6 +12,8 @@ rule simulate:
         f"{R}/benchmarks/simulate/{{map}}/seed{{seed}}.tsv"
     group:
         "sim"
+    shadow:
+        SHADOW
     conda:
         "../../envs/simulation.yaml"
     threads: 1

@@ -12,6 +12,8 @@ rule terrain:
         f"{R}/logs/terrain/{{map}}.log",
     group:
         "sim"
+    shadow:
+        SHADOW
     conda:
         "../../envs/terrain.yaml"
     params:
@@ -25,12 +27,15 @@ rule contact_sheet:
     input:
         code=code("contact-sheet"),
         heights=expand(f"{R}/terrain/{{map}}.npy", map=STUDY_MAPS + [CAL]),
+        meta=expand(f"{R}/terrain/{{map}}.json", map=STUDY_MAPS + [CAL]),
     output:
         f"{R}/terrain/contact_sheet.png",
     log:
         f"{R}/logs/terrain/contact_sheet.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/terrain.yaml"
     shell:

@@ -7,6 +7,7 @@ rule mlflow_init:
         f"{R}/logs/mlflow_init.log",
     group:
         "prep"
+    # Not shadowed: it creates the store in place, and the store records its own path.
     conda:
         "../../envs/learning.yaml"
     params:
@@ -32,6 +33,8 @@ rule train:
         f"{R}/logs/train/p{{point}}.log",
     benchmark:
         f"{R}/benchmarks/train/p{{point}}.tsv"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     threads: config["train"]["threads"]
@@ -65,6 +68,8 @@ rule select:
         f"{R}/logs/select.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     shell:

@@ -17,6 +17,13 @@ properties:
     minLength: 1
     default: results
     description: folder for every output
+  shadow:
+    enum: [null, minimal, copy-minimal, shallow, full]
+    default: null
+    description: >
+      Snakemake shadow mode of every rule; the test suite runs the small study with
+      minimal, where a job sees only its declared inputs (proof that every file a job
+      reads is declared)
   maps:
     type: object
     additionalProperties: false
