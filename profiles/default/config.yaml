@@ -5,3 +5,7 @@ cores: all
 rerun-incomplete: true
 printshellcmds: false
 keep-going: false
+# The greedy scheduler: the default ILP solves a program at every scheduling round, which
+# cost the Snakemake process about a quarter of a core through a 450-job study; with
+# uniform single-core jobs there is nothing for it to optimise.
+scheduler: greedy

@@ -23,9 +23,15 @@ import numpy as np
 
 from krocktrav.errors import KrockError, MissingFileError
 
-PHYSICS_DT = 1.0 / 200.0
-CONTROL_EVERY = 4  # physics steps per controller update (50 Hz)
+PHYSICS_DT = 1.0 / 150.0
+CONTROL_EVERY = 3  # physics steps per controller update (50 Hz)
 SOLVER_ITERATIONS = 10
+# PyBullet applies the position gain per physics step: 0.12 at 1/150 s gives the servo
+# stiffness the default 0.1 gave at 1/200 s (robot tests and calibration unchanged).
+SERVO_KP = 0.12
+# Only penetrating contacts become solver rows: a foot on a heightfield otherwise brings
+# 1-2 zero-force points on neighbouring triangles (a third of the step's cost).
+CONTACT_PROCESSING_THRESHOLD = 0.0
 
 UPPER = 0.147
 LOWER = 0.132
@@ -86,6 +92,8 @@ def configure_physics(client) -> dict:
         "deterministic_overlapping_pairs": 1,
         "control_period_s": PHYSICS_DT * CONTROL_EVERY,
         "stride_hz": STRIDE_HZ,
+        "servo_position_gain": SERVO_KP,
+        "contact_processing_threshold_m": CONTACT_PROCESSING_THRESHOLD,
     }
     client.setGravity(*settings["gravity"])
     client.setPhysicsEngineParameter(
@@ -167,8 +175,8 @@ def _rotate(q, v: np.ndarray) -> np.ndarray:
     )
 
 
-def _smooth(u: np.ndarray) -> np.ndarray:
-    return 0.5 - 0.5 * np.cos(np.pi * u)
+def _clip(v: float, lo: float, hi: float) -> float:
+    return lo if v < lo else hi if v > hi else v
 
 
 class Krock:
@@ -196,14 +204,24 @@ class Krock:
         )
         self._spine_cols = (col["spine_front"], col["spine_hind"])
         self._hind = self.link_index["hind_girdle"]
-        self._offsets = np.array([LEG_OFFSET[leg] for leg in LEGS])
-        self._side = np.array([SIDE[leg] for leg in LEGS])
-        self._front = np.array([leg.endswith("f") for leg in LEGS])
+        # Per leg: phase offset, side, and the command columns of pitch, yaw and knee.
+        self._legs = [
+            (LEG_OFFSET[leg], SIDE[leg], *(int(c) for c in self._leg_cols[:, i]))
+            for i, leg in enumerate(LEGS)
+        ]
+        self._nj = len(self.joint_ids)
         for j in range(-1, n):
-            client.changeDynamics(self.body, j, linearDamping=0.0, angularDamping=0.0)
+            client.changeDynamics(
+                self.body,
+                j,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                contactProcessingThreshold=CONTACT_PROCESSING_THRESHOLD,
+            )
         # PyBullet's base position is that of its centre of mass; the pose reference is
         # the front girdle's frame origin, an offset away (the head shifts the COM).
         self._com_offset = np.array(client.getDynamicsInfo(self.body, -1)[3])
+        self._com_l = tuple(float(v) for v in self._com_offset)
         # Raw pybullet calls with the client id: BulletClient's per-call wrapper costs
         # about as much as a controller update.
         import pybullet
@@ -215,9 +233,16 @@ class Krock:
             self.body,
             self.joint_ids,
             pybullet.POSITION_CONTROL,
-            forces=[MAX_FORCE] * len(self.joint_ids),
+            forces=[MAX_FORCE] * self._nj,
+            positionGains=[SERVO_KP] * self._nj,
+            velocityGains=[1.0] * self._nj,
             physicsClientId=cid,
         )
+        self._joint_states = functools.partial(
+            pybullet.getJointStates, self.body, self.joint_ids, physicsClientId=cid
+        )
+        self._euler = pybullet.getEulerFromQuaternion
+        self._quat = pybullet.getQuaternionFromEuler
         self._base_state = functools.partial(
             pybullet.getBasePositionAndOrientation, self.body, physicsClientId=cid
         )
@@ -226,45 +251,62 @@ class Krock:
         )
         self.standing_height_m = float(self.params["depth"] + FOOT_R)
         self._stand = self._targets(0.0, 0.0, 0.0)
-        self._q_cmd = self._stand.copy()
+        self._q_cmd = list(self._stand)
+        self._cache_at = -1  # physics step of the cached body state
+        self._cache: tuple = ()
         self._walk_steps = 0
         self._steps = 0
         self._yaw0 = 0.0
         self._heading_err = 0.0
         self._heading_int = 0.0
 
-    # -- controller -----------------------------------------------------------------
-    def _targets(self, t: float, amp: float, turn: float) -> np.ndarray:
-        """Joint targets at gait time t with stride/spine amplitude `amp` in [0, 1]."""
+    # -- controller: plain floats, called at 50 Hz (numpy on 4-element arrays cost
+    # three times as much as the arithmetic) ---------------------------------------
+    def _targets(self, t: float, amp: float, turn: float) -> list[float]:
+        """Joint targets at gait time t with stride/spine amplitude `amp` in [0, 1]: the
+        foot paths of the module docstring through the closed-form IK of `leg_ik`."""
         pr = self.params
-        s = np.mod(STRIDE_HZ * t - self._offsets, 1.0)
-        stance = s < DUTY
-        u_st = s / DUTY
-        u_sw = (s - DUTY) / (1 - DUTY)
-        # Heading correction: the side to turn away from takes longer strides.
-        stride = pr["stride"] * amp * (1.0 + np.clip(turn, -TURN_MAX, TURN_MAX) * self._side)
-        x = np.where(stance, (0.5 - u_st) * stride, (_smooth(u_sw) - 0.5) * stride)
-        lift = np.where(stance, 0.0, pr["lift"] * np.sin(np.pi * np.clip(u_sw, 0, 1))) * amp
-        y = np.full(4, pr["lateral"])
-        z = -pr["depth"] + lift
-        ang = leg_ik(x, y, z)
-        q = np.zeros(len(self.joint_names))
-        q[self._leg_cols] = ang
+        stride0, lift0 = pr["stride"] * amp, pr["lift"] * amp
+        y, depth = pr["lateral"], pr["depth"]
+        turn = _clip(turn, -TURN_MAX, TURN_MAX)
+        q = [0.0] * self._nj
+        cycles = STRIDE_HZ * t
+        for off, side, cp, cq, ck in self._legs:
+            s = (cycles - off) % 1.0
+            # Heading correction: the side to turn away from takes longer strides.
+            stride = stride0 * (1.0 + turn * side)
+            if s < DUTY:  # stance: straight back
+                x, z = (0.5 - s / DUTY) * stride, -depth
+            else:  # swing: a lifted arc forward
+                u = (s - DUTY) / (1.0 - DUTY)
+                x = -0.5 * math.cos(math.pi * u) * stride
+                z = -depth + lift0 * math.sin(math.pi * u)
+            sk = _clip((x * x + y * y + z * z - UPPER**2 - LOWER**2) / (2 * UPPER * LOWER), -1, 1)
+            k = math.asin(sk)
+            a = UPPER + LOWER * sk
+            qq = math.asin(_clip(-x / a, -1.0, 1.0))
+            q[cp] = math.atan2(z, y) - math.atan2(-LOWER * math.cos(k), a * math.cos(qq))
+            q[cq], q[ck] = qq, k
         # Spine: girdle yaw relative to the trunk peaks in speed mid-stance of its left leg.
-        ph = 2 * np.pi * (STRIDE_HZ * t - DUTY / 2 + SPINE_PHASE)
-        a = pr["spine"] * amp
-        q[self._spine_cols[0]] = -a * math.sin(ph - 2 * np.pi * LEG_OFFSET["lf"])
-        q[self._spine_cols[1]] = a * math.sin(ph - 2 * np.pi * LEG_OFFSET["lh"])
+        ph = 2 * math.pi * (cycles - DUTY / 2 + SPINE_PHASE)
+        sa = pr["spine"] * amp
+        q[self._spine_cols[0]] = -sa * math.sin(ph - 2 * math.pi * LEG_OFFSET["lf"])
+        q[self._spine_cols[1]] = sa * math.sin(ph - 2 * math.pi * LEG_OFFSET["lh"])
         return q
 
-    def _command(self, q: np.ndarray) -> None:
-        self._motors(targetPositions=q.tolist())
+    def _state(self) -> tuple:
+        """(front girdle COM position, orientation, hind girdle position) of the current
+        physics state, read once per state: pose and heading control share it."""
+        if self._cache_at != self._steps:
+            pos, orn = self._base_state()
+            self._cache = (pos, orn, self._link_pos()[0])
+            self._cache_at = self._steps
+        return self._cache
 
     def _heading(self) -> float:
         """Yaw of the hind-to-front girdle line: the spine wave swings each girdle by tens
         of degrees, this line much less."""
-        front = self._base_state()[0]
-        hind = self._link_pos()[0]
+        front, _, hind = self._state()
         return math.atan2(front[1] - hind[1], front[0] - hind[0])
 
     # -- interface ------------------------------------------------------------------
@@ -276,8 +318,9 @@ class Krock:
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         for j, q in zip(self.joint_ids, self._stand, strict=True):
             c.resetJointState(self.body, j, float(q), 0.0)
-        self._q_cmd = self._stand.copy()
-        self._command(self._q_cmd)
+        self._q_cmd = list(self._stand)
+        self._motors(targetPositions=self._q_cmd)
+        self._cache_at = -1
         self._walk_steps = 0
         self._steps = 0
         self._yaw0 = float(yaw)
@@ -290,30 +333,27 @@ class Krock:
             raise KrockError(f"{seconds} s is not a multiple of the {PHYSICS_DT} s timestep")
         dtc = PHYSICS_DT * CONTROL_EVERY
         max_dq = MAX_VELOCITY * dtc
+        i_max = TURN_MAX / HEADING_KI
+        step_sim, motors, qc = self._step_sim, self._motors, self._q_cmd
         for _ in range(n):
             if self._steps % CONTROL_EVERY == 0:
                 if walk:
                     t = self._walk_steps * PHYSICS_DT
-                    err = (self._heading() - self._yaw0 + np.pi) % (2 * np.pi) - np.pi
+                    err = (self._heading() - self._yaw0 + math.pi) % (2 * math.pi) - math.pi
                     # PI on heading: the gait's left/right asymmetry is a steady bias.
                     self._heading_err += (err - self._heading_err) * dtc / HEADING_TAU
-                    self._heading_int = float(
-                        np.clip(
-                            self._heading_int + err * dtc,
-                            -TURN_MAX / HEADING_KI,
-                            TURN_MAX / HEADING_KI,
-                        )
-                    )
+                    self._heading_int = _clip(self._heading_int + err * dtc, -i_max, i_max)
                     turn = HEADING_GAIN * self._heading_err + HEADING_KI * self._heading_int
-                    amp = _smooth(np.clip(t * STRIDE_HZ, 0.0, 1.0))
-                    target = self._targets(t + dtc, amp, turn)
+                    u = _clip(t * STRIDE_HZ, 0.0, 1.0)  # ramp-in over the first stride
+                    target = self._targets(t + dtc, 0.5 - 0.5 * math.cos(math.pi * u), turn)
                 else:
                     target = self._stand
                 # PyBullet's array motor call ignores velocity limits: rate-limit the
                 # targets to the servo's speed instead.
-                self._q_cmd = self._q_cmd + np.clip(target - self._q_cmd, -max_dq, max_dq)
-                self._command(self._q_cmd)
-            self._step_sim()
+                for i in range(self._nj):
+                    qc[i] += _clip(target[i] - qc[i], -max_dq, max_dq)
+                motors(targetPositions=qc)
+            step_sim()
             self._steps += 1
             if walk:
                 self._walk_steps += 1
@@ -329,19 +369,35 @@ class Krock:
     def step(self, seconds: float) -> None:
         self._advance(seconds, walk=True)
 
+    def pose_floats(self) -> tuple[tuple, tuple, float]:
+        """`pose()` as plain tuples, plus the tilt (rad): the angle between the front
+        girdle's up axis and world z, which catches a fall in roll and in pitch alike."""
+        pos, orn, hind = self._state()
+        roll, pitch, _ = self._euler(orn)
+        body = self._quat((roll, pitch, math.atan2(pos[1] - hind[1], pos[0] - hind[0])))
+        x, y, z, w = orn
+        vx, vy, vz = self._com_l
+        tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+        ref = (
+            pos[0] - (vx + w * tx + y * tz - z * ty),
+            pos[1] - (vy + w * ty + z * tx - x * tz),
+            pos[2] - (vz + w * tz + x * ty - y * tx),
+        )
+        tilt = math.acos(_clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))
+        return ref, body, tilt
+
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Front girdle position; orientation with the front girdle's roll and pitch and the
         yaw of the body axis (hind-to-front girdle line). The girdle's own yaw swings about
         +-17 deg with the spine wave, which would rotate patches and shrink advancement."""
-        pos, orn = self._base_state()
-        roll, pitch, _ = self.client.getEulerFromQuaternion(orn)
-        body = self.client.getQuaternionFromEuler([roll, pitch, self._heading()])
-        return np.array(pos) - _rotate(orn, self._com_offset), np.array(body)
+        ref, body, _ = self.pose_floats()
+        return np.array(ref), np.array(body)
+
+    def joint_lists(self) -> tuple[list[float], list[float]]:
+        """Joint positions (rad) and velocities (rad/s), in `joint_names` order."""
+        st = self._joint_states()
+        return [s[0] for s in st], [s[1] for s in st]
 
     def joint_state(self) -> tuple[list[str], np.ndarray, np.ndarray]:
-        st = self.client.getJointStates(self.body, self.joint_ids)
-        return (
-            list(self.joint_names),
-            np.array([s[0] for s in st]),
-            np.array([s[1] for s in st]),
-        )
+        p, v = self.joint_lists()
+        return list(self.joint_names), np.array(p), np.array(v)

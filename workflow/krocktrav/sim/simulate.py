@@ -8,13 +8,14 @@ clock that lays the episodes end to end. See docs/formats.md for the file layout
 
 from __future__ import annotations
 
+import ctypes
 import json
+import logging
 import subprocess
 import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from krocktrav import __version__
@@ -22,6 +23,8 @@ from krocktrav.errors import KrockError
 from krocktrav.io import atomic_path
 from krocktrav.sim.topics import JOINT_SCHEMA, JOINT_TOPIC, POSE_TOPIC
 from krocktrav.world.heightmap import Heightmap
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -66,6 +69,8 @@ def spawn_poses(
         x = rng.uniform(xmin + margin_m, xmax - margin_m, n)
         y = rng.uniform(ymin + margin_m, ymax - margin_m, n)
     elif strategy == "flat":
+        import cv2  # only here: 0.1 s of every job's start otherwise
+
         k = max(3, int(round(footprint_m / hm.resolution)) | 1)
         disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
         rough = cv2.dilate(hm.heights, disc) - cv2.erode(hm.heights, disc)
@@ -105,11 +110,15 @@ def _code_version() -> str:
         return __version__
 
 
-def _tilt(quat: np.ndarray) -> tuple[float, float]:
-    import pybullet
-
-    roll, pitch, _ = pybullet.getEulerFromQuaternion(quat)
-    return roll, pitch
+def _malloc_for_big_allocations() -> None:
+    """Keep glibc from returning memory to the OS between PyBullet's large allocations:
+    building a heightfield shape page-faults and zeroes fresh memory (0.99 -> 0.69 s)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(-3, 1 << 25)  # M_MMAP_THRESHOLD: 32 MiB, the largest glibc accepts
+        libc.mallopt(-1, 1 << 30)  # M_TRIM_THRESHOLD
+    except (OSError, AttributeError):  # not glibc: only slower
+        pass
 
 
 def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: str) -> None:
@@ -124,6 +133,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     from krocktrav.sim import robot
     from krocktrav.world.heightfield import add_heightfield
 
+    _malloc_for_big_allocations()
     sim, rcfg = cfg["simulation"], cfg["robot"]
     hm = Heightmap.load(heightmap_path)
     rng = job_rng(map_name, seed)
@@ -170,7 +180,9 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
             message_encoding="json",
             context=ctx,
         )
-        names = None
+        names = list(krock.joint_names)
+        xmin, xmax, ymin, ymax = hm.bounds
+        margin, max_tilt = sim["edge_margin_m"], sim["max_tilt_rad"]
         for ep, (x, y, yaw) in enumerate(spawns):
             z = float(hm.height_at(x, y)) + krock.standing_height_m + sim["drop_height_m"]
             episode = Episode(ep, ep * episode_ns, float(x), float(y), float(yaw), z)
@@ -179,7 +191,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                 if k > 0:
                     (krock.hold if k <= n_settle else krock.step)(dt)
                 t_ns = episode.start_ns + k * ns_per_step
-                pos, quat = krock.pose()
+                pos, quat, tilt = krock.pose_floats()
                 pose_ch.log(
                     PoseInFrame(
                         timestamp=Timestamp(sec=t_ns // 1_000_000_000, nsec=t_ns % 1_000_000_000),
@@ -191,25 +203,34 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                     ),
                     log_time=t_ns,
                 )
-                jn, jp, jv = krock.joint_state()
-                msg = {
-                    "episode": ep,
-                    "t": k * dt,
-                    "position": [round(float(v), 6) for v in jp],
-                    "velocity": [round(float(v), 5) for v in jv],
-                }
-                if names is None:
-                    names = list(jn)
-                joint_ch.log(json.dumps(msg, separators=(",", ":")).encode(), log_time=t_ns)
-                roll, pitch = _tilt(quat)
+                jp, jv = krock.joint_lists()
+                # %-formatting: the values json.dumps(round(v, 6)) would give, 4x cheaper
+                # (the fastest of the formatting options measured; hence the noqa).
+                msg = '{"episode":%d,"t":%r,"position":[%s],"velocity":[%s]}' % (  # noqa: UP031
+                    ep,
+                    k * dt,
+                    ",".join(["%.6f" % v for v in jp]),  # noqa: UP031
+                    ",".join(["%.5f" % v for v in jv]),  # noqa: UP031
+                )
+                joint_ch.log(msg.encode(), log_time=t_ns)
                 episode.end_s = k * dt
-                if max(abs(roll), abs(pitch)) > sim["max_tilt_rad"]:
+                # Tilt of the body's up axis from world z: a fall in pitch or in roll.
+                if tilt > max_tilt:
                     episode.end_reason = "flipped"
                     break
-                if hm.distance_to_edge(pos[0], pos[1]) < sim["edge_margin_m"]:
+                if min(pos[0] - xmin, xmax - pos[0], pos[1] - ymin, ymax - pos[1]) < margin:
                     episode.end_reason = "edge"
                     break
             episodes.append(episode)
+            log.info(
+                "%s seed %d: episode %d/%d ended (%s) at %.2f s",
+                map_name,
+                seed,
+                ep + 1,
+                len(spawns),
+                episode.end_reason,
+                episode.end_s,
+            )
 
         def meta(name: str, obj) -> None:
             writer.write_metadata(name, {"json": json.dumps(obj, sort_keys=True)})

@@ -86,7 +86,10 @@ def _add_one(
     )
     # The shape is centred in x and y and on the middle of its height range in z.
     cx, cy = x0 + (nx - 1) * res / 2, y0 + (ny - 1) * res / 2
-    body = client.createMultiBody(0, shape, basePosition=[cx, cy, (hmin + hmax) / 2])
+    # A tiny invisible visual shape: by default createMultiBody converts every triangle
+    # into a TinyRenderer mesh (about 1 s for 501 x 501 samples), never drawn here.
+    visual = client.createVisualShape(client.GEOM_SPHERE, radius=0.001, rgbaColor=[0, 0, 0, 0])
+    body = client.createMultiBody(0, shape, visual, basePosition=[cx, cy, (hmin + hmax) / 2])
     client.changeDynamics(body, -1, lateralFriction=lateral_friction)
     return body
 
