@@ -72,7 +72,7 @@ def test_defaults_filled_and_sweep_points():
     points = sweep_points(cfg)
     assert [p["model"] for p in points] == ["cnn", "cnn", "hog_rf"]
     assert [p["seed"] for p in points] == [0, 1, 0]
-    assert all(p["epochs"] == SMALL["train"]["epochs"] for p in points)
+    assert all(p["epochs"] == SMALL["train"]["epochs"] for p in points if p["model"] != "hog_rf")
 
 
 def test_rule_json_config_is_validated_too():

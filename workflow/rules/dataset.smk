@@ -10,8 +10,10 @@ rule dataset:
         f"{R}/logs/dataset.log",
     group:
         "prep"
+    shadow:
+        SHADOW
     conda:
-        "../../envs/simulation.yaml"
+        "../../envs/data.yaml"
     params:
         # Only what decides the training and validation sets: adding a test map changes
         # nothing here.
@@ -37,8 +39,10 @@ rule test_set:
         f"{R}/logs/test_set/{{map}}.log",
     group:
         "prep"
+    shadow:
+        SHADOW
     conda:
-        "../../envs/simulation.yaml"
+        "../../envs/data.yaml"
     params:
         dir=lambda w, input: os.path.dirname(input.patches[0]),
     shell:
@@ -61,8 +65,10 @@ rule dataset_card:
         f"{R}/logs/dataset_card.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
-        "../../envs/learning.yaml"
+        "../../envs/data.yaml"
     params:
         cfg=cfg("dataset"),
         dirs=lambda w, input: patch_dirs(input.patches),

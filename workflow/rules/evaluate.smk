@@ -21,6 +21,8 @@ rule evaluate:
         f"{R}/benchmarks/evaluate/{{map}}.tsv"
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     threads: config["evaluation"]["threads"]
@@ -61,6 +63,8 @@ rule evaluation_summary:
         f"{R}/logs/evaluation_summary.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     params:

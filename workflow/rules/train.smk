@@ -16,6 +16,7 @@ rule mlflow_init:
         f"{R}/logs/mlflow_init.log",
     group:
         "prep"
+    # Not shadowed: it creates the store in place, and the store records its own path.
     conda:
         "../../envs/learning.yaml"
     params:
@@ -41,6 +42,8 @@ rule train:
         f"{R}/logs/train/p{{point}}.log",
     benchmark:
         f"{R}/benchmarks/train/p{{point}}.tsv"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     threads: config["train"]["threads"]
@@ -78,6 +81,8 @@ rule select:
         f"{R}/logs/select.log",
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     shell:
@@ -106,6 +111,8 @@ rule learning_curve:
     # between two jobs of one group, which Snakemake refuses.
     group:
         "post"
+    shadow:
+        SHADOW
     conda:
         "../../envs/learning.yaml"
     threads: config["train"]["threads"]

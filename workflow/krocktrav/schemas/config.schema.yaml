@@ -14,12 +14,21 @@ $defs:
 properties:
   maps_dir:
     type: string
+    minLength: 1
     default: maps
     description: folder of map specs (one YAML per map)
   results:
     type: string
+    minLength: 1
     default: results
     description: folder for every output
+  shadow:
+    enum: [null, minimal, copy-minimal, shallow, full]
+    default: null
+    description: >
+      Snakemake shadow mode of every rule; the test suite runs the small study with
+      minimal, where a job sees only its declared inputs (proof that every file a job
+      reads is declared)
   maps:
     type: object
     additionalProperties: false
@@ -50,12 +59,14 @@ properties:
         type: array
         items: {type: integer, minimum: 0}
         minItems: 1
+        uniqueItems: true
         default: [0]
         description: one simulation job per map and seed
       calibration_seeds:
         type: array
         items: {type: integer, minimum: 0}
         minItems: 1
+        uniqueItems: true
         default: [0]
       episodes_per_job: {type: integer, minimum: 1, default: 10}
       episode_s: {type: number, exclusiveMinimum: 0, default: 10.0, description: simulated seconds per episode}
