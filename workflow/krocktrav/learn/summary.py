@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.io import atomic_path, read_json, read_parquet, write_json
 
 MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece")
 
@@ -84,7 +84,7 @@ def run(
     evaluations = sorted((read_json(p) for p in evaluation_jsons), key=lambda e: e["map"])
     boots = pd.concat(
         [
-            pd.read_parquet(p).assign(map=Path(p).name.removesuffix(".bootstrap.parquet"))
+            read_parquet(p).assign(map=Path(p).name.removesuffix(".bootstrap.parquet"))
             for p in bootstrap_parquets
         ],
         ignore_index=True,
