@@ -128,7 +128,7 @@ def test_mlflow_ui_shows_study_sweep_and_test_metrics(small_study, ui, tmp_path)
         page.goto(f"{exp}/runs/{ev.info.run_id}{view}")
         page.get_by_text("test_auc", exact=True).first.wait_for(timeout=60000)
         body = page.inner_text("body")
-        assert f"{test_auc:.3f}"[:5] in body, body[:3000]
+        assert f"test_auc\n{test_auc!r}"[:15] in body, body[:3000]  # shown in full
         assert "test_average_precision" in body and "test_ece" in body
         page.screenshot(path=tmp_path / "evaluation.png")
         browser.close()
