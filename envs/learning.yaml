@@ -14,6 +14,9 @@ dependencies:
       - pyarrow==26.0.1
       - mlflow==3.18.0
       - scikit-learn==1.9.1
+      - scikit-image==0.26.0
+      - skops==0.16.0
+      - scipy==1.17.1
       - matplotlib==3.11.2
       - pyyaml==6.0.4
       - jsonschema==4.26.0

@@ -57,7 +57,6 @@ for _role in ("train", "test"):
         )
 CAL = config["maps"]["calibration"]
 STUDY_MAPS = ROLES["train"] + ROLES["validation"] + ROLES["test"]
-SWEEP = list(range(len(config["train"]["sweep"])))
 
 
 def code(command):
@@ -75,6 +74,7 @@ wildcard_constraints:
     map="|".join(re.escape(m) for m in MAPS),
     seed=r"\d+",
     point=r"\d+",
+    pct=r"[0-9.]+",
 
 
 def cfg(*sections):
