@@ -373,3 +373,25 @@ def test_validation_by_maps_overlay_holds_out_whole_training_maps():
     r = roles(names, cfg["maps"], cfg["dataset"]["validation_by"])
     assert r["validation"] == sorted(over["maps"]["validation"])
     assert not set(r["validation"]) & set(r["train"]) and len(r["train"]) >= 20
+
+
+def test_changed_bytes_in_a_model_file_are_an_error_naming_it(tmp_path):
+    """torch.load accepts a file whose tensor bytes changed (no CRC check on that path): the
+    model file's own checksum catches it, and the error names the file."""
+    import torch
+
+    from krocktrav.learn import predictor
+
+    net = models.build("cnn", 33)
+    geo = {"pixels": 33, "resolution_m": 0.04}
+    path = tmp_path / "model.pt"
+    torch.save(predictor.model_file("cnn", {}, geo, 1.0, {}, net=net), path)
+    assert predictor.load(path).name == "cnn"
+    data = bytearray(path.read_bytes())
+    # The largest tensor's storage sits in the middle of the zip: change 64 bytes there.
+    mid = len(data) // 2
+    data[mid : mid + 64] = bytes(255 - b for b in data[mid : mid + 64])
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match=r"bad\.pt: model file checksum mismatch"):
+        predictor.load(bad)

@@ -9,6 +9,8 @@ planning load it with `load` and never branch on the model's name.
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,7 +110,24 @@ def model_file(
         out["forest_skops"] = torch.frombuffer(bytearray(baseline.dumps(forest)), dtype=torch.uint8)
     else:
         out["state_dict"] = {k: v.detach().cpu() for k, v in net.state_dict().items()}
+    out["sha256"] = digest(out)
     return out
+
+
+def digest(ckpt: dict) -> str:
+    """SHA-256 of a model file's content: its metadata (as sorted JSON) and every tensor's
+    bytes. torch.load does not check the zip's CRCs, so changed bytes inside a weight would
+    otherwise load silently."""
+    h = hashlib.sha256()
+    meta = {k: v for k, v in ckpt.items() if k not in ("state_dict", "forest_skops", "sha256")}
+    h.update(json.dumps(meta, sort_keys=True, default=str).encode())
+    tensors = dict(ckpt.get("state_dict", {}))
+    if "forest_skops" in ckpt:
+        tensors["forest_skops"] = ckpt["forest_skops"]
+    for key in sorted(tensors):
+        h.update(key.encode())
+        h.update(tensors[key].detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
 
 
 def load(path: str | Path, device: str = "auto") -> Predictor:
@@ -127,6 +146,11 @@ def load(path: str | Path, device: str = "auto") -> Predictor:
     dev = str(models.device(device))
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        if ckpt.get("sha256") != digest(ckpt):
+            raise DataError(
+                f"{path}: model file checksum mismatch (changed after it was written: "
+                "corrupt, or edited by hand); retrain or restore it"
+            )
         net = forest = None
         if "forest_skops" in ckpt:
             forest = baseline.loads(ckpt["forest_skops"].numpy().tobytes())
@@ -134,6 +158,8 @@ def load(path: str | Path, device: str = "auto") -> Predictor:
             net = models.build(ckpt["model"], ckpt["pixels"])
             net.load_state_dict(ckpt["state_dict"])
             net = net.to(dev).to(memory_format=torch.channels_last).eval()
+    except DataError:
+        raise
     except (
         RuntimeError,
         KeyError,
