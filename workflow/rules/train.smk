@@ -10,8 +10,11 @@ MODELS = POINTS + list(LC)
 rule mlflow_init:
     input:
         code=code("mlflow-init"),
+    # The local store is an output too (none with a tracking server). It belongs to the
+    # study: when this rule reruns (its config section or code changed), a new store starts.
     output:
-        f"{R}/mlflow/study.json",
+        **({"store": f"{R}/mlflow.db"} if not config["mlflow"]["tracking_uri"] else {}),
+        study=f"{R}/mlflow/study.json",
     log:
         f"{R}/logs/mlflow_init.log",
     group:
@@ -24,7 +27,7 @@ rule mlflow_init:
         train_maps=ROLES["train"],
     shell:
         "krocktrav mlflow-init --config {params.cfg} --train-maps {params.train_maps:q}"
-        " --out {output:q} > {log:q} 2>&1"
+        " --out {output.study:q} > {log:q} 2>&1"
 
 
 rule train:

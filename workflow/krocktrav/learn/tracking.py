@@ -108,6 +108,62 @@ def _relocate(results: Path, experiment_id: str) -> None:
                 )
 
 
+def _store_ready(db: Path) -> bool:
+    """Whether `db` is a complete MLflow store: its schema migrations recorded as done."""
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as con:
+            tables = {r[0] for r in con.execute("select name from sqlite_master")}
+            return {"alembic_version", "experiments", "runs"} <= tables and bool(
+                con.execute("select version_num from alembic_version").fetchall()
+            )
+    except sqlite3.DatabaseError:
+        return False
+
+
+def create_store(results: Path) -> None:
+    """The SQLite store, created atomically: migrated under a temporary name beside it and
+    renamed when complete, so a kill during creation never leaves a half-migrated store.
+    An existing store that is not complete stops with the exact recovery."""
+    import mlflow
+
+    db = results / STORE
+    if db.exists():
+        if not _store_ready(db):
+            raise TrackingError(
+                f"{db}: not a complete MLflow store (creation was interrupted before this "
+                "version made stores atomically, or the file is damaged). If it holds no "
+                f"runs you need, delete it and rerun the same command: rm {db}"
+            )
+        return
+    from krocktrav.io import atomic_path
+
+    with atomic_path(db) as tmp:
+        tmp.unlink()  # SQLite creates the file itself
+        mlflow.set_tracking_uri(f"sqlite:///{tmp}")
+        mlflow.MlflowClient().search_experiments()  # runs every schema migration
+        mlflow.set_tracking_uri(None)
+
+
+def end_stale_runs(experiment_id: str, parent_run_id: str, run_name: str) -> None:
+    """Runs of this name under this parent left RUNNING by a killed job end as KILLED, so
+    the rerun's run is the one live run of that name and nothing stays RUNNING."""
+    import mlflow
+
+    client = mlflow.MlflowClient()
+    stale = client.search_runs(
+        [experiment_id],
+        filter_string=(
+            f"tags.`mlflow.parentRunId` = '{parent_run_id}' and "
+            f"attributes.run_name = '{run_name}' and attributes.status = 'RUNNING'"
+        ),
+    )
+    for run in stale:
+        log.warning(
+            "run %s (%s) was left RUNNING by a killed job: KILLED", run.info.run_id, run_name
+        )
+        client.set_terminated(run.info.run_id, status="KILLED")
+
+
 def study_key(train_maps: list[str]) -> str:
     return hashlib.sha256(",".join(sorted(train_maps)).encode()).hexdigest()[:16]
 
@@ -126,6 +182,8 @@ def init_study(cfg: dict, train_maps: list[str], out_json: str) -> dict:
         "registered_model": m["registered_model"],
         "timeout_s": m["timeout_s"],
     }
+    if not m["tracking_uri"]:
+        create_store(results)
     connect(study, results)
     exp = mlflow.get_experiment_by_name(m["experiment"])
     if exp is None:
@@ -150,6 +208,8 @@ def init_study(cfg: dict, train_maps: list[str], out_json: str) -> dict:
     if found:
         run_id = found[0].info.run_id
         log.info("study run %s found again", run_id)
+        if found[0].info.status == "RUNNING":  # a kill right after it was created
+            mlflow.MlflowClient().set_terminated(run_id, status="FINISHED")
     else:
         with mlflow.start_run(
             experiment_id=exp_id,
@@ -295,6 +355,7 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
 
     study = open_study(study_json)
     tags = {"krocktrav.role": role, "krocktrav.name": name, "krocktrav.model": hp["model"]}
+    end_stale_runs(study["experiment_id"], study["study_run_id"], f"{name} {hp['model']}")
     with mlflow.start_run(
         experiment_id=study["experiment_id"],
         run_name=f"{name} {hp['model']}",
@@ -321,6 +382,7 @@ def child_run(study: dict, run_name: str, tags: dict):
     """A new child run of the study (evaluation, summary); ends FAILED on an error."""
     import mlflow
 
+    end_stale_runs(study["experiment_id"], study["study_run_id"], run_name)
     with mlflow.start_run(
         experiment_id=study["experiment_id"],
         run_name=run_name,
