@@ -90,7 +90,7 @@ def _read_back(results: Path) -> list[str]:
 
 
 def _store(results: Path) -> dict:
-    """Runs left RUNNING, duplicate run names per parent, metric keys logged twice."""
+    """Runs left RUNNING, duplicate finished runs per parent, metric steps logged twice."""
     import sqlite3
 
     db = results / "mlflow.db"
@@ -99,11 +99,14 @@ def _store(results: Path) -> dict:
     con = sqlite3.connect(db)
     try:
         status = Counter(s for (s,) in con.execute("select status from runs"))
+        # A job killed and rerun leaves one KILLED run beside the FINISHED one; a duplicate
+        # is two FINISHED runs of one name under one parent.
         names = Counter(
             (p or "", n)
             for n, p in con.execute(
                 "select r.name, t.value from runs r left join tags t "
-                "on t.run_uuid = r.run_uuid and t.key = 'mlflow.parentRunId'"
+                "on t.run_uuid = r.run_uuid and t.key = 'mlflow.parentRunId' "
+                "where r.status = 'FINISHED' and r.lifecycle_stage = 'active'"
             )
         )
         twice = con.execute(
