@@ -26,6 +26,8 @@ LOG_COLUMNS = [
     "roll",
     "pitch",
     "yaw",
+    "end_reason",
+    "end_s",
 ]
 PROJECT_FILES = [
     "Snakefile",

@@ -15,8 +15,15 @@ from krocktrav.data.patches import run
 from krocktrav.io import write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
-ROBOT = {"length_m": 0.5, "head_offset_m": 0.14}
-CAL = {"window_s": 2.0, "mean_advancement_m": 0.66, "max_advancement_m": 0.75}
+ROBOT = {"behind_m": 0.36, "ahead_m": 0.14, "left_m": 0.3, "right_m": 0.3}
+CAL = {
+    "window_s": 2.0,
+    "mean_advancement_m": 0.66,
+    "max_advancement_m": 0.75,
+    "steady_start_s": 2.3,
+    "heading_window_s": 1.25,
+    "footprint": ROBOT,
+}
 PATCHES = {
     "rate_hz": 5,
     "threshold_m": None,
@@ -26,6 +33,8 @@ PATCHES = {
     "max_outside_fraction": 1.0,
 }
 MAPS = ["bumps_a", "bumps_b", "bumps_c", "quarry"]
+COUNTS = {"rows_in": 200, "settle": 50, "ramp_in": 65, "flipped": 0, "edge": 0}
+COUNTS |= {"window_past_end": 0, "rows_out": 85, "failure_window": 0}
 
 
 def _episode(name: str, seed: int, episode: int, rng) -> pd.DataFrame:
@@ -44,7 +53,11 @@ def _episode(name: str, seed: int, episode: int, rng) -> pd.DataFrame:
             "roll": 0.0,
             "pitch": 0.0,
             "yaw": yaw,
-            "advancement": rng.uniform(-0.2, 0.7, len(t)),
+            "heading": yaw,
+            # bumps_c: every window walks far (a single-class map).
+            "advancement": rng.uniform(0.5 if name == "bumps_c" else -0.2, 0.7, len(t)),
+            # On quarry the first episode of seed 1 flips: its last second of windows reach it.
+            "failure": (name == "quarry") & (seed == 1) & (episode == 0) & (t >= 3.0),
         }
     )
 
@@ -59,18 +72,26 @@ def patch_dirs(tmp_path_factory) -> list[str]:
     for k, name in enumerate(MAPS):
         rng = np.random.default_rng(k)
         Heightmap(rng.normal(0, 0.05, (101, 101)), 0.04).save(root / f"{name}.npy")
-        runs = []
+        runs, drops = [], []
         for seed in (0, 1):
             p = root / f"{name}_seed{seed}.parquet"
             write_parquet(p, pd.concat([_episode(name, seed, e, rng) for e in range(3)]))
             runs.append(str(p))
+            flips = name == "quarry" and seed == 1
+            ends = ["flipped" if flips and e == 0 else "time" for e in range(3)]
+            episodes = [
+                {"map": name, "seed": seed, "episode": e, "end_reason": end, **COUNTS}
+                for e, end in enumerate(ends)
+            ]
+            drops.append(str(root / f"{name}_seed{seed}.drops.json"))
+            write_json(drops[-1], {"episodes": episodes})
         run(
             cfg,
             str(root / f"{name}.npy"),
             runs,
             str(root / "calibration.json"),
             str(root / "patches" / name),
-            robot_geometry=ROBOT,
+            drops,
         )
         dirs.append(str(root / "patches" / name))
     return dirs
@@ -150,8 +171,19 @@ def test_card_reports_counts_balance_histograms_and_gallery(patch_dirs, tmp_path
         assert s["traversable"] + s["not_traversable"] == s["samples"]
     bumps = pd.read_parquet(f"{patch_dirs[0]}/samples.parquet")
     assert c["maps"]["bumps_a"]["traversable"] == int(bumps["label"].sum())
+    # Flips per map (episodes the simulator ended as flipped) and the windows reaching them.
+    q = c["maps"]["quarry"]
+    assert q["flips"] == 1 and q["episodes"]["simulated"] == 6
+    assert q["flip_fraction"] == pytest.approx(1 / 6)
+    quarry = pd.read_parquet(f"{patch_dirs[3]}/samples.parquet")
+    assert q["failure_windows"] == int(quarry["failure"].sum()) == 5  # t = 3.0 ... 3.8 s at 5 Hz
+    assert (quarry.loc[quarry["failure"], "label"] == 0).all()
+    # Counts per run, for intervals over runs; single-class maps flagged for the means.
+    assert q["runs"] == 6 and q["samples_per_run"]["mean"] == pytest.approx(len(quarry) / 6)
+    assert c["single_class_maps"] == ["bumps_c"] and not c["maps"]["bumps_a"]["single_class"]
     md = (tmp_path / "card.md").read_text()
     assert "| test_quarry |" in md and "| bumps_a | train |" in md and "gallery.png" in md
+    assert "**single class**" in md and "| 5 / 0 / 1 |" in md
     for png in ("gallery.png", "advancement.png"):
         with Image.open(tmp_path / png) as im:
             assert im.format == "PNG" and im.size[0] > 300

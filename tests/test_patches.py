@@ -12,7 +12,9 @@ from krocktrav.data.patches import cut, cut_loop, geometry, load, run, subsample
 from krocktrav.io import write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
-ROBOT = {"length_m": 0.5, "head_offset_m": 0.14}
+# A footprint like calibration.json's: the body's reach behind, ahead and to the sides of
+# the pose over a gait cycle.
+ROBOT = {"behind_m": 0.36, "ahead_m": 0.14, "left_m": 0.3, "right_m": 0.3}
 # Calibration-like p99 flat-ground advancements per window (results/small, ~0.33 m/s).
 REACH = {1: 0.40, 2: 0.755, 3: 1.08}
 
@@ -28,7 +30,9 @@ def test_geometry_from_robot_and_calibration():
     fine = geometry(ROBOT, {"max_advancement_m": 0.7}, 0.01)
     assert fine.pixels == 121 and fine.pose_col == 36
     with pytest.raises(ValueError, match="must be > 0"):
-        geometry({"length_m": 0.1, "head_offset_m": 0.14}, {"max_advancement_m": 0.7}, 0.02)
+        geometry({**ROBOT, "behind_m": -0.04}, {"max_advancement_m": 0.7}, 0.02)
+    with pytest.raises(ValueError, match="sideways"):
+        geometry({**ROBOT, "left_m": 0.7}, {"max_advancement_m": 0.1}, 0.02)
 
 
 def test_vectorised_cut_equals_the_loop_on_a_non_square_map():
@@ -166,9 +170,15 @@ CFG = {
         "resolution_m": 0.02,
         "max_outside_fraction": 1.0,
     },
-    "robot": {"urdf": "unused: robot_geometry given"},
 }
-CAL = {"window_s": 2.0, "mean_advancement_m": 0.66, "max_advancement_m": 0.75}
+CAL = {
+    "window_s": 2.0,
+    "mean_advancement_m": 0.66,
+    "max_advancement_m": 0.75,
+    "steady_start_s": 2.3,
+    "heading_window_s": 1.25,
+    "footprint": ROBOT,
+}
 
 
 def _run_table(name: str, seed: int, x0: float, y0: float, yaw: float, n: int = 150):
@@ -184,8 +194,10 @@ def _run_table(name: str, seed: int, x0: float, y0: float, yaw: float, n: int = 
             "z": 0.1,
             "roll": 0.0,
             "pitch": 0.0,
-            "yaw": yaw,
+            "yaw": yaw + 0.1 * np.sin(5 * t),  # the body axis swings; the heading does not
+            "heading": yaw,
             "advancement": np.linspace(-0.1, 0.6, n),
+            "failure": np.arange(n) >= n - 20,  # the last 0.4 s reach a flip
         }
     )
 
@@ -200,7 +212,17 @@ def make_inputs(tmp_path, name="m"):
     off = _run_table(name, 1, 3.5, 1.0, 0.2)  # walks off the 4 m map: counted, not cut
     write_parquet(runs[1], off)
     write_parquet(runs[2], off.iloc[:0])  # an empty run: counted
+    # What cleaning counted per episode (advancement .drops.json): one run flipped.
+    counts = {"rows_in": 200, "settle": 50, "ramp_in": 0, "flipped": 0, "edge": 0}
+    counts |= {"window_past_end": 0, "rows_out": 150, "failure_window": 0}
+    for i, end in enumerate(("flipped", "edge", "time")):
+        episode = {"map": name, "seed": i, "episode": 0, "end_reason": end, **counts}
+        write_json(tmp_path / f"{name}_{i}.drops.json", {"episodes": [episode]})
     return hm, runs
+
+
+def drops(tmp_path, name="m"):
+    return [str(tmp_path / f"{name}_{i}.drops.json") for i in range(3)]
 
 
 def test_run_writes_labelled_patches_and_counts_every_skip(tmp_path):
@@ -211,7 +233,7 @@ def test_run_writes_labelled_patches_and_counts_every_skip(tmp_path):
         [str(r) for r in runs],
         str(tmp_path / "calibration.json"),
         str(tmp_path / "out"),
-        robot_geometry=ROBOT,
+        drops(tmp_path),
     )
     patches, samples = load(tmp_path / "out")
     geo = json.loads((tmp_path / "out/geometry.json").read_text())
@@ -222,41 +244,49 @@ def test_run_writes_labelled_patches_and_counts_every_skip(tmp_path):
     assert geo["skipped"]["empty_runs"] == 1 and geo["skipped"]["pose_outside_map"] == n_off > 0
     assert len(samples) == 2 * 30 - n_off  # 3 s of each run at 10 Hz, minus the off-map poses
     assert geo["threshold_m"] == pytest.approx(0.28 * 0.66)
-    assert ((samples["advancement"] > geo["threshold_m"]) == (samples["label"] == 1)).all()
-    # The stored patches are the cut of the stored poses.
-    again, flags = cut(hm, samples["x"], samples["y"], samples["yaw"], geometry(ROBOT, CAL, 0.02))
+    # Traversable iff past the threshold and the window reaches no flip.
+    far = samples["advancement"] > geo["threshold_m"]
+    assert ((far & ~samples["failure"]) == (samples["label"] == 1)).all()
+    assert (samples["failure"] & far).sum() > 0 and geo["failure_windows"] == 4
+    assert geo["episodes"] == {"simulated": 3, "time": 1, "edge": 1, "flipped": 1}
+    assert geo["cleaning"]["rows_in"] == 600 and geo["footprint"] == ROBOT
+    # The stored patches are the cut of the stored poses, oriented by the heading.
+    h = samples["heading"]
+    again, flags = cut(hm, samples["x"], samples["y"], h, geometry(ROBOT, CAL, 0.02))
     assert np.array_equal(again, patches) and np.array_equal(flags, samples["outside_fraction"])
+    assert not np.allclose(samples["yaw"], h)
 
 
-def test_run_drops_patches_too_far_off_the_map(tmp_path):
+@pytest.mark.parametrize("fraction", [0.1, 0.0])
+def test_run_drops_patches_too_far_off_the_map(tmp_path, fraction):
     _, runs = make_inputs(tmp_path)
-    cfg = {**CFG, "patches": {**CFG["patches"], "max_outside_fraction": 0.1}}
+    cfg = {**CFG, "patches": {**CFG["patches"], "max_outside_fraction": fraction}}
     info = run(
         cfg,
         str(tmp_path / "m.npy"),
         [str(r) for r in runs[:2]],
         str(tmp_path / "calibration.json"),
         str(tmp_path / "out"),
-        robot_geometry=ROBOT,
     )
     _, samples = load(tmp_path / "out")
-    assert info["skipped"]["too_far_outside_map"] > 0
-    assert (samples["outside_fraction"] <= 0.1).all()
+    assert info["skipped"]["patch_off_map"] > 0 and len(samples) > 0
+    assert (samples["outside_fraction"] <= fraction).all()
+    if fraction == 0:  # the default: no patch holds a pixel off the map, so no fill value
+        assert info["with_outside_pixels"] == 0
 
 
 def test_run_bad_inputs_fail_clearly(tmp_path):
     _, runs = make_inputs(tmp_path)
     args = (str(tmp_path / "calibration.json"), str(tmp_path / "out"))
     with pytest.raises(FileNotFoundError, match="heightmap"):
-        run(CFG, str(tmp_path / "missing.npy"), [str(runs[0])], *args, robot_geometry=ROBOT)
+        run(CFG, str(tmp_path / "missing.npy"), [str(runs[0])], *args)
     with pytest.raises(ValueError, match="no clean poses"):
-        run(CFG, str(tmp_path / "m.npy"), [str(runs[2])], *args, robot_geometry=ROBOT)
+        run(CFG, str(tmp_path / "m.npy"), [str(runs[2])], *args)
     with pytest.raises(FileNotFoundError, match="advancement table"):
         run(
             CFG,
             str(tmp_path / "m.npy"),
             [str(tmp_path / "nope.parquet")],
             *args,
-            robot_geometry=ROBOT,
         )
     assert not (tmp_path / "out").exists()

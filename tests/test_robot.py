@@ -16,7 +16,14 @@ import pybullet
 import pytest
 from pybullet_utils.bullet_client import BulletClient
 
-from krocktrav.sim.robot import GAITS, PHYSICS_DT, Krock, body_geometry, configure_physics
+from krocktrav.sim.robot import (
+    GAITS,
+    PHYSICS_DT,
+    Krock,
+    body_geometry,
+    configure_physics,
+    gait_footprint,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "robots/krock/krock.urdf"
@@ -223,3 +230,36 @@ def test_crosses(kind, size):
 def test_does_not_cross(kind, size):
     r = S.run_scenario(kind, size)
     assert not r.success, r
+
+
+def test_gait_footprint_covers_every_link_over_a_walk():
+    """The patch footprint, measured over two strides, contains every link's collision
+    shapes during a longer walk in another heading (the hind feet reach past the body)."""
+    fp = gait_footprint(URDF)
+    body = body_geometry(URDF)
+    assert fp["measured_s"] >= 1 / fp["stride_hz"]  # at least one full stride
+    # The hind feet sweep back past the hind girdle's end (0.39 m behind the pose).
+    assert fp["behind_m"] > body["tail_offset_m"] + 0.05
+    assert fp["rearmost_link"] in ("lh_lower", "rh_lower")
+    assert fp["ahead_m"] >= body["head_offset_m"] and fp["left_m"] > body["body_width_m"] / 2
+    c, k = _flat()
+    yaw = math.pi / 2  # a quarter turn maps world-axis boxes onto world-axis boxes
+    k.reset(0.3, -0.4, yaw, k.standing_height_m + 0.02)
+    k.hold(1.0)
+    k.step(2.5)  # the ramp-in and one more stride
+    worst = np.zeros(4)  # behind, ahead, left, right
+    rot = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
+    for _ in range(300):  # 6 s
+        k.step(0.02)
+        p, _ = k.pose()
+        for j in range(-1, c.getNumJoints(k.body)):
+            lo, hi = (np.array(v) for v in c.getAABB(k.body, j))
+            # The box's corners in the commanded-heading frame of the pose.
+            corners = np.array([[a, b] for a in (lo[0], hi[0]) for b in (lo[1], hi[1])])
+            fwd, left = rot @ (corners - p[:2]).T
+            worst = np.maximum(worst, [-fwd.min(), fwd.max(), left.max(), -left.min()])
+    c.disconnect()
+    # 5 mm for a longer walk than the two measured strides.
+    measured = np.array([fp["behind_m"], fp["ahead_m"], fp["left_m"], fp["right_m"]])
+    assert (worst <= measured + 0.005).all(), (worst, measured)
+    assert (worst >= measured - 0.03).all(), (worst, measured)  # and it is no loose bound

@@ -8,6 +8,7 @@ import pytest
 from conftest import LOG_COLUMNS, ROOT
 from krocktrav.config import validate
 from krocktrav.data.poses import LogError, mcap_to_parquet, read_mcap
+from krocktrav.errors import KrockError
 from krocktrav.sim.simulate import job_rng, run_job, spawn_poses
 from krocktrav.world.heightmap import Heightmap
 
@@ -77,6 +78,7 @@ def test_parquet_typed_columns(job, tmp_path):
     joint_cols = [c for c in back.columns if c.startswith("q_")]
     assert joint_cols and back[joint_cols[0]].dtype == np.float32
     assert len(back) == len(df)
+    assert set(back["end_reason"]) <= {"time", "edge"}  # 3 s walks on gentle bumps
     # Same MCAP, same Parquet bytes.
     mcap_to_parquet(str(job), str(tmp_path / "b.parquet"))
     assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()
@@ -93,6 +95,24 @@ def test_truncated_and_corrupt_mcap_name_the_file(job, tmp_path):
     with pytest.raises(LogError, match="garbage.mcap"):
         mcap_to_parquet(str(garbage), str(tmp_path / "g.parquet"))
     assert not (tmp_path / "t.parquet").exists() and not (tmp_path / "g.parquet").exists()
+
+
+def test_tilt_ends_the_episode_and_the_pose_table_says_why(bumpy, cfg, tmp_path):
+    """An episode ends as flipped once the body's up axis tilts past max_tilt_rad (here a
+    tiny one, so it fires on the bumps); the pose table carries each episode's end."""
+    tight = {**cfg, "simulation": {**cfg["simulation"], "max_tilt_rad": 0.02}}
+    out = tmp_path / "tilted.mcap"
+    run_job(tight, "bumpy", str(bumpy), 7, str(out))
+    df = mcap_to_parquet(str(out), str(tmp_path / "tilted.parquet"))
+    _, meta = read_mcap(out)
+    from krocktrav.data.advancement import tilt
+
+    for e in meta["episodes"]:
+        rows = df[df["episode"] == e["episode"]]
+        assert e["end_reason"] == "flipped" and rows["t"].max() == pytest.approx(e["end_s"])
+        tilts = tilt(rows)
+        assert tilts[-1] > 0.02 and (tilts[:-1] <= 0.02).all()
+        assert (rows["end_reason"] == "flipped").all() and (rows["end_s"] == e["end_s"]).all()
 
 
 def test_spawns_keep_the_margin_and_yaw_is_independent_of_position():
@@ -112,3 +132,23 @@ def test_flat_spawns_avoid_obstacles():
     hm = Heightmap(h, 0.02, (0.0, 0.0))
     poses = spawn_poses(job_rng("m", 1), hm, 200, 0.44, "flat", footprint_m=0.5)
     assert (poses[:, 0] > 3.0 + 0.2).all()
+
+
+def test_the_map_spawn_strategy_overrides_the_config(cfg, tmp_path):
+    rng = np.random.default_rng(0)
+    h = np.zeros((151, 201), np.float32)
+    h[:, :100] = rng.uniform(0, 0.15, (151, 100))  # holes-like rough half, x < 2 m
+    flat_half = tmp_path / "half.npy"
+    Heightmap(h, 0.02, (0.0, 0.0), meta={"spec": "maps/half.yaml"}).save(flat_half)
+    one = {**cfg, "simulation": {**cfg["simulation"], "episodes_per_job": 3, "episode_s": 1.0}}
+    run_job(one, "half", str(flat_half), 0, str(tmp_path / "a.mcap"), spawn="flat")
+    _, meta = read_mcap(tmp_path / "a.mcap")
+    assert meta["job"]["spawn"] == "flat" and cfg["simulation"]["spawn"] == "random"
+    assert all(e["x"] > 2.0 + 0.2 for e in meta["episodes"])
+    # No flat ground at all: the first job stops, naming the spec and the way out.
+    Heightmap(rng.uniform(0, 0.15, (151, 201)), 0.02, meta={"spec": "maps/holes.yaml"}).save(
+        tmp_path / "rough.npy"
+    )
+    with pytest.raises(KrockError, match=r"maps/holes.yaml: spawn 'flat' finds no flat.*random"):
+        run_job(one, "rough", str(tmp_path / "rough.npy"), 0, str(tmp_path / "b.mcap"), "flat")
+    assert not (tmp_path / "b.mcap").exists()

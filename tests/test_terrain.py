@@ -72,6 +72,13 @@ def test_catalog_has_the_study_maps_and_is_fast():
     } <= families
 
 
+def test_holes_maps_spawn_on_flat_ground_others_take_the_config():
+    cat = kspec.catalog(MAPS)
+    holes = {n for n in cat if "_holes_" in n}
+    assert len(holes) >= 3 and all(cat[n].spawn == "flat" for n in holes)
+    assert cat["train_bumps_01"].spawn is None and cat["flat"].spawn is None
+
+
 def test_eval_maps_use_other_seeds_than_training():
     cat = kspec.catalog(MAPS)
     seeds = {n: kspec.load_spec(e.spec_path)["seed"] for n, e in cat.items()}
@@ -284,6 +291,7 @@ def test_geotiff_reads_its_pixel_scale(tmp_path):
         ({"params": {"octaves": 0}}, "params.octaves"),
         ({"params": {"heigth_m": 0.1}}, "params.heigth_m"),
         ({"height_scales": [1, -2]}, "height_scales"),
+        ({"spawn": "anywhere"}, "spawn"),
     ],
 )
 def test_bad_specs_name_file_and_field(tmp_path, change, field):

@@ -35,7 +35,7 @@ def _simulate(a):
     from krocktrav.sim import simulate
 
     cfg = config.load(a.config)
-    simulate.run_job(cfg, a.map, a.heightmap, a.seed, a.out)
+    simulate.run_job(cfg, a.map, a.heightmap, a.seed, a.out, a.spawn)
 
 
 def _poses(a):
@@ -49,7 +49,7 @@ def _advancement(a):
     from krocktrav.data import advancement
 
     cfg = config.load(a.config)
-    advancement.run(cfg, a.logs, a.heightmap, a.out, a.drops)
+    advancement.run(cfg, a.logs, a.heightmap, a.calibration, a.out, a.drops)
 
 
 def _drops_summary(a):
@@ -77,7 +77,7 @@ def _patches(a):
     from krocktrav.data import patches
 
     cfg = config.load(a.config)
-    patches.run(cfg, a.heightmap, a.advancement, a.calibration, a.out_dir)
+    patches.run(cfg, a.heightmap, a.advancement, a.calibration, a.out_dir, a.drops)
 
 
 def _dataset(a):
@@ -188,6 +188,12 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--heightmap", required=True)
     s.add_argument("--seed", type=int, required=True)
     s.add_argument("--out", required=True)
+    s.add_argument(
+        "--spawn",
+        choices=["random", "flat"],
+        default=None,
+        help="the map's spawn strategy (its spec's spawn field; default simulation.spawn)",
+    )
 
     s = cmd("poses", _poses, "convert one simulation MCAP to a pose table (Parquet)")
     s.add_argument("--mcap", required=True)
@@ -197,6 +203,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--config", required=True)
     s.add_argument("--logs", required=True)
     s.add_argument("--heightmap", required=True)
+    s.add_argument("--calibration", required=True, help="calibration.json (steady start)")
     s.add_argument("--out", required=True)
     s.add_argument("--drops", required=True, help="JSON of dropped rows by reason")
 
@@ -220,6 +227,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--config", required=True)
     s.add_argument("--heightmap", required=True)
     s.add_argument("--advancement", nargs="+", required=True)
+    s.add_argument("--drops", nargs="+", required=True, help="their .drops.json files")
     s.add_argument("--calibration", required=True)
     s.add_argument("--out-dir", required=True)
 

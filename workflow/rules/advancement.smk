@@ -4,6 +4,8 @@ rule advancement:
         poses=f"{R}/poses/{{map}}/seed{{seed}}.parquet",
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
+        # The steady start and the heading's stride, measured on the flat map.
+        calibration=f"{R}/calibration.json",
     output:
         table=f"{R}/advancement/{{map}}/seed{{seed}}.parquet",
         drops=f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
@@ -17,7 +19,8 @@ rule advancement:
         cfg=cfg("cleaning", "advancement"),
     shell:
         "krocktrav advancement --config {params.cfg} --logs {input.poses:q}"
-        " --heightmap {input.heights:q} --out {output.table:q} --drops {output.drops:q}"
+        " --heightmap {input.heights:q} --calibration {input.calibration:q}"
+        " --out {output.table:q} --drops {output.drops:q}"
         " > {log:q} 2>&1"
 
 

@@ -4,16 +4,18 @@ rule calibrate:
         poses=expand(f"{R}/poses/{CAL}/seed{{seed}}.parquet", seed=seeds(CAL)),
         heights=f"{R}/terrain/{CAL}.npy",
         meta=f"{R}/terrain/{CAL}.json",
+        urdf=URDF,
     output:
         f"{R}/calibration.json",
     log:
         f"{R}/logs/calibrate.log",
+    # With the flat map's simulations: every advancement job reads its output.
     group:
-        "prep"
+        "sim"
     conda:
         "../../envs/simulation.yaml"
     params:
-        cfg=cfg("cleaning", "advancement"),
+        cfg=cfg("cleaning", "advancement", "robot"),
     shell:
         "krocktrav calibrate --config {params.cfg} --logs {input.poses:q}"
         " --heightmap {input.heights:q} --out {output:q} > {log:q} 2>&1"

@@ -86,11 +86,13 @@ def spec(wildcards):
 
 
 def seeds(map_name):
-    return (
-        config["simulation"]["calibration_seeds"]
-        if map_name == CAL
-        else config["simulation"]["seeds"]
-    )
+    """Simulation seeds (one job each) of a map: test maps may have more runs."""
+    sim = config["simulation"]
+    if map_name == CAL:
+        return sim["calibration_seeds"]
+    if map_name in ROLES["test"] and sim["test_seeds"] is not None:
+        return sim["test_seeds"]
+    return sim["seeds"]
 
 
 # Every (map, seed) advancement job of the study, as parallel lists for expand(..., zip).

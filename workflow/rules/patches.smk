@@ -6,8 +6,10 @@ rule patches:
         advancement=lambda w: expand(
             f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
         ),
+        drops=lambda w: expand(
+            f"{R}/advancement/{w.map}/seed{{seed}}.drops.json", seed=seeds(w.map)
+        ),
         calibration=f"{R}/calibration.json",
-        urdf=URDF,
     output:
         patches=f"{R}/patches/{{map}}/patches.npy",
         samples=f"{R}/patches/{{map}}/samples.parquet",
@@ -23,9 +25,10 @@ rule patches:
     resources:
         mem_mb=3000,
     params:
-        cfg=cfg("patches", "robot"),
+        cfg=cfg("patches"),
         out_dir=lambda w, output: os.path.dirname(output.patches),
     shell:
         "krocktrav patches --config {params.cfg} --heightmap {input.heights:q}"
-        " --advancement {input.advancement:q} --calibration {input.calibration:q}"
+        " --advancement {input.advancement:q} --drops {input.drops:q}"
+        " --calibration {input.calibration:q}"
         " --out-dir {params.out_dir:q} > {log:q} 2>&1"

@@ -20,6 +20,9 @@ rule simulate:
         runtime=20,
     params:
         cfg=cfg("simulation", "robot"),
+        # The map's own spawn strategy (spec field), else the config's.
+        spawn=lambda w: MAPS[w.map].spawn or config["simulation"]["spawn"],
     shell:
         "krocktrav simulate --config {params.cfg} --map {wildcards.map:q}"
-        " --heightmap {input.heights:q} --seed {wildcards.seed} --out {output:q} > {log:q} 2>&1"
+        " --heightmap {input.heights:q} --seed {wildcards.seed} --spawn {params.spawn}"
+        " --out {output:q} > {log:q} 2>&1"

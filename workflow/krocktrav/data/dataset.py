@@ -22,7 +22,15 @@ log = logging.getLogger(__name__)
 
 GALLERY_PER_CLASS = 8
 # geometry.json keys that must agree between maps: one model reads every split.
-_SHARED_GEOMETRY = ("pixels", "resolution_m", "behind_m", "ahead_m", "threshold_m", "window_s")
+_SHARED_GEOMETRY = (
+    "pixels",
+    "resolution_m",
+    "behind_m",
+    "ahead_m",
+    "threshold_m",
+    "window_s",
+    "heading_window_s",
+)
 
 
 def match(names: list[str], patterns: list[str]) -> list[str]:
@@ -94,12 +102,21 @@ def _check_geometry(geos: dict[str, dict]) -> dict:
 
 def _split_stats(s: pd.DataFrame) -> dict:
     lab = s["label"].to_numpy()
+    per_run = s.groupby(["map", "seed", "episode"], observed=True).size()
     return {
         "samples": int(len(s)),
         "traversable": int(lab.sum()),
         "not_traversable": int(len(lab) - lab.sum()),
         "traversable_fraction": float(lab.mean()) if len(lab) else float("nan"),
-        "runs": int(s[["map", "seed", "episode"]].drop_duplicates().shape[0]),
+        # Windows that reach a flip: among the not traversable ones.
+        "failure_windows": int(s["failure"].sum()) if "failure" in s else 0,
+        # Runs (map, seed, episode) with samples: what a bootstrap interval resamples.
+        "runs": int(len(per_run)),
+        "samples_per_run": {
+            "mean": float(per_run.mean()) if len(per_run) else 0.0,
+            "min": int(per_run.min()) if len(per_run) else 0,
+            "max": int(per_run.max()) if len(per_run) else 0,
+        },
         "maps": sorted(s["map"].astype(str).unique().tolist()),
     }
 
@@ -107,15 +124,28 @@ def _split_stats(s: pd.DataFrame) -> dict:
 def _map_stats(s: pd.DataFrame, geo: dict, role: str) -> dict:
     adv = s["advancement"].to_numpy()
     out = s["outside_fraction"].to_numpy() if "outside_fraction" in s else np.zeros(len(s))
+    stats = {k: v for k, v in _split_stats(s).items() if k != "maps"}
+    episodes = geo.get("episodes", {})
     return {
         "role": role,
-        **{k: v for k, v in _split_stats(s).items() if k != "maps"},
+        **stats,
+        # One class only: AUC is undefined and accuracy says nothing; means over maps
+        # leave such maps out.
+        "single_class": stats["traversable"] in (0, stats["samples"]),
+        # Simulated episodes by how they ended; flips are failures (labelled), edges and
+        # time-outs censor the episode.
+        "episodes": episodes,
+        "flips": int(episodes.get("flipped", 0)),
+        "flip_fraction": episodes.get("flipped", 0) / episodes["simulated"]
+        if episodes.get("simulated")
+        else None,
         "advancement_m": {
             q: float(np.percentile(adv, p)) if len(adv) else None
             for q, p in (("p5", 5), ("p50", 50), ("p95", 95))
         },
         "with_outside_pixels": int((out > 0).sum()),
         "skipped": geo.get("skipped", {}),
+        "cleaning": geo.get("cleaning", {}),
     }
 
 
@@ -243,6 +273,7 @@ def card(cfg: dict, split_parquets: list[str], patch_dirs: list[str], out_dir: s
         "maps": {m: _map_stats(by_map[m], geos[m], role_of.get(m, "unused")) for m in by_map},
         "files": {"card_md": "card.md", "histogram": "advancement.png", "gallery": "gallery.png"},
     }
+    c["single_class_maps"] = sorted(m for m, st in c["maps"].items() if st["single_class"])
     _histograms(splits, shared["threshold_m"], out / "advancement.png")
     dirs = {Path(d).name: d for d in patch_dirs}
     _gallery(splits["train"], dirs, shared, out / "gallery.png", dcfg["seed"])
@@ -263,37 +294,55 @@ def card_markdown(card: dict) -> str:
         "# Dataset card",
         "",
         f"Patches {g['pixels']}x{g['pixels']} px at {g['resolution_m']} m/px: "
-        f"{g['behind_m']:.2f} m behind the pose, {g['ahead_m']:.2f} m ahead. "
-        f"Label: traversable iff advancement over {g['window_s']} s > {g['threshold_m']:.3f} m.",
+        f"{g['behind_m']:.2f} m behind the pose, {g['ahead_m']:.2f} m ahead, oriented by the "
+        "stride-averaged heading. Label: traversable iff advancement over "
+        f"{g['window_s']} s > {g['threshold_m']:.3f} m and the window reaches no flip.",
         f"Validation: {val}. Each test map is its own test set.",
         "",
         "## Splits",
         "",
-        "| split | samples | traversable | not traversable | traversable share | runs | maps |",
-        "|---|---|---|---|---|---|---|",
+        "| split | samples | traversable | not traversable (failure windows) "
+        "| traversable share | runs | samples per run | maps |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, s in card["splits"].items():
         lines.append(
             f"| {name} | {s['samples']} | {s['traversable']} | {s['not_traversable']} "
-            f"| {s['traversable_fraction']:.3f} | {s['runs']} | {', '.join(s['maps'])} |"
+            f"({s['failure_windows']}) | {s['traversable_fraction']:.3f} | {s['runs']} "
+            f"| {s['samples_per_run']['mean']:.1f} | {', '.join(s['maps'])} |"
         )
     lines += [
         "",
         "## Maps",
         "",
-        "| map | role | samples | traversable | not traversable | traversable share "
-        "| advancement p5 / p50 / p95 (m) | with off-map pixels | skipped |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "Failure windows: windows that reach a flip, kept and labelled not traversable. "
+        "Episodes: simulated runs by how they ended (time / edge / flipped). "
+        "**single class** marks a map whose samples are all one class: its AUC is "
+        "undefined and means over maps leave it out.",
+        "",
+        "| map | role | samples | traversable | not traversable (failure windows) "
+        "| traversable share | runs with samples | episodes time / edge / flipped "
+        "| advancement p5 / p50 / p95 (m) | skipped |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for m, s in card["maps"].items():
         a = s["advancement_m"]
         skipped = ", ".join(f"{k} {v}" for k, v in s["skipped"].items() if v) or "none"
+        e = s["episodes"]
+        ends = f"{e.get('time', 0)} / {e.get('edge', 0)} / {e.get('flipped', 0)}" if e else "n/a"
+        share = f"{s['traversable_fraction']:.3f}" + (
+            " **single class**" if s["single_class"] else ""
+        )
         lines.append(
             f"| {m} | {s['role']} | {s['samples']} | {s['traversable']} "
-            f"| {s['not_traversable']} | {s['traversable_fraction']:.3f} "
-            f"| {a['p5']:.3f} / {a['p50']:.3f} / {a['p95']:.3f} "
-            f"| {s['with_outside_pixels']} | {skipped} |"
+            f"| {s['not_traversable']} ({s['failure_windows']}) | {share} | {s['runs']} "
+            f"| {ends} | {a['p5']:.3f} / {a['p50']:.3f} / {a['p95']:.3f} | {skipped} |"
         )
+    if card["single_class_maps"]:
+        lines += [
+            "",
+            f"Single-class maps (left out of means over maps): {card['single_class_maps']}.",
+        ]
     if card["unused_maps"]:
         lines += ["", f"Maps given but matching no role (not used): {card['unused_maps']}."]
     lines += [

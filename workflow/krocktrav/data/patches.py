@@ -3,11 +3,12 @@
 Layout (docs/patches.md): the robot moves left to right. Column c samples the point
 ``s = -behind_m + c * res`` metres along the heading from the pose, row r the point
 ``l = (pixels - 1) / 2 * res - r * res`` metres to the robot's left (row 0 is the left
-edge). ``behind_m`` covers the body behind the pose (measured length minus the head
-offset), ``ahead_m`` the head plus the calibrated maximum flat-ground advancement over
-the window; both are rounded up to whole pixels so that the pose falls exactly on pixel
-``(pose_row, pose_col)``. Patches are square with an odd side. Heights are relative to
-the terrain height at the pose itself (bilinear), not at the patch centre.
+edge). The heading is the stride-averaged body axis (advancement.heading). ``behind_m``
+covers the whole body behind the pose over a gait cycle (the hind feet included, measured
+by driving the model), ``ahead_m`` its front plus the calibrated maximum flat-ground
+advancement over the window; both are rounded up to whole pixels so that the pose falls
+exactly on pixel ``(pose_row, pose_col)``. Patches are square with an odd side. Heights
+are relative to the terrain height at the pose itself (bilinear), not at the patch centre.
 """
 
 from __future__ import annotations
@@ -64,26 +65,28 @@ class PatchGeometry:
         return np.meshgrid(forward, left)  # S[r, c] = forward[c], L[r, c] = left[r]
 
 
-def geometry(robot_geometry: dict, calibration: dict, resolution_m: float) -> PatchGeometry:
-    """Patch extent from the robot's measured body and the calibrated reach.
+def geometry(footprint: dict, calibration: dict, resolution_m: float) -> PatchGeometry:
+    """Patch extent from the body's measured footprint and the calibrated reach.
 
-    behind = body length - head offset (the body behind the pose); ahead = head offset +
-    calibrated maximum flat-ground advancement over the window. Pixels = extent /
-    resolution, each side rounded up; one pixel is added ahead if needed to make the side
-    odd, so the heading line runs through the middle row.
+    behind = how far the body reaches behind the pose over a gait cycle (every link, the
+    hind feet included); ahead = how far it reaches ahead of the pose + the calibrated
+    maximum flat-ground advancement over the window. Pixels = extent / resolution, each
+    side rounded up; one pixel is added ahead if needed to make the side odd, so the
+    heading line runs through the middle row. The square's half width must cover the
+    body's lateral reach (it does by far for Krock).
     """
-    behind = robot_geometry["length_m"] - robot_geometry["head_offset_m"]
-    ahead = robot_geometry["head_offset_m"] + calibration["max_advancement_m"]
+    behind = footprint["behind_m"]
+    ahead = footprint["ahead_m"] + calibration["max_advancement_m"]
     if not (behind > 0 and ahead > 0 and resolution_m > 0):
         raise DataError(
             f"patch geometry: behind {behind} m, ahead {ahead} m and resolution "
-            f"{resolution_m} m must be > 0 (robot {robot_geometry}, calibration "
+            f"{resolution_m} m must be > 0 (footprint {footprint}, calibration "
             f"max advancement {calibration['max_advancement_m']} m)"
         )
     behind_px = math.ceil(behind / resolution_m - 1e-9)
     ahead_px = math.ceil(ahead / resolution_m - 1e-9)
     ahead_px += (behind_px + ahead_px) % 2
-    return PatchGeometry(
+    geo = PatchGeometry(
         resolution_m,
         behind_px * resolution_m,
         ahead_px * resolution_m,
@@ -91,6 +94,13 @@ def geometry(robot_geometry: dict, calibration: dict, resolution_m: float) -> Pa
         behind,
         ahead,
     )
+    side = max(footprint.get("left_m", 0.0), footprint.get("right_m", 0.0))
+    if side > geo.half_width_m:
+        raise DataError(
+            f"patch geometry: the body reaches {side:.3f} m sideways, beyond the square "
+            f"patch's half width {geo.half_width_m:.3f} m"
+        )
+    return geo
 
 
 def _check_poses(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
@@ -275,21 +285,19 @@ def run(
     advancement_parquets: list[str],
     calibration_path: str,
     out_dir: str,
-    robot_geometry: dict | None = None,
+    drops_jsons: list[str] | None = None,
 ) -> dict:
     """Cut and label the patches of one map; returns what geometry.json holds.
 
-    `robot_geometry` overrides the body measured from the URDF (tests)."""
+    `drops_jsons` (the .drops.json beside each advancement table) give the map's episode
+    count by end reason (flips) and its cleaning counts, for the dataset card."""
     from krocktrav.data.calibration import load_calibration
 
     pcfg = cfg["patches"]
     hm = Heightmap.load(heightmap_path)
     cal = load_calibration(calibration_path)
-    if robot_geometry is None:
-        from krocktrav.sim.robot import body_geometry
-
-        robot_geometry = body_geometry(cfg["robot"]["urdf"])
-    geo = geometry(robot_geometry, cal, pcfg["resolution_m"])
+    footprint = cal["footprint"]
+    geo = geometry(footprint, cal, pcfg["resolution_m"])
     thr = threshold_m(pcfg, cal)
     df, empty = _read_runs(advancement_parquets)
     if df.empty:
@@ -301,7 +309,7 @@ def run(
     df = subsample(df, pcfg["rate_hz"])
     xmin, xmax, ymin, ymax = hm.bounds
     xs, ys = df["x"].to_numpy(), df["y"].to_numpy()
-    finite = np.isfinite(xs) & np.isfinite(ys) & np.isfinite(df["yaw"].to_numpy())
+    finite = np.isfinite(xs) & np.isfinite(ys) & np.isfinite(df["heading"].to_numpy())
     on_map = finite & (xs >= xmin) & (xs <= xmax) & (ys >= ymin) & (ys <= ymax)
     skipped = {
         "empty_runs": len(empty),
@@ -314,13 +322,17 @@ def run(
             f"{heightmap_path}: every pose is off the map or not finite "
             f"({skipped}); the advancement tables do not belong to this map?"
         )
-    patches, outside = cut(hm, df["x"], df["y"], df["yaw"], geo, pcfg["fill_m"])
+    # Oriented by the stride-averaged heading, the one advancement is projected on.
+    patches, outside = cut(hm, df["x"], df["y"], df["heading"], geo, pcfg["fill_m"])
     keep = outside <= pcfg["max_outside_fraction"]
-    skipped["too_far_outside_map"] = int((~keep).sum())
+    skipped["patch_off_map"] = int((~keep).sum())
     if not keep.all():
         patches, outside, df = patches[keep], outside[keep], df[keep].reset_index(drop=True)
-    samples = df[["map", "seed", "episode", "t", "x", "y", "yaw", "advancement"]].copy()
-    samples["label"] = (samples["advancement"] > thr).astype(np.int8)
+    cols = ["map", "seed", "episode", "t", "x", "y", "yaw", "heading", "advancement"]
+    samples = df[cols].copy()
+    samples["failure"] = df["failure"].to_numpy(bool)
+    # A window that reaches a flip is not traversable, however far the robot got.
+    samples["label"] = ((samples["advancement"] > thr) & ~samples["failure"]).astype(np.int8)
     samples["outside_fraction"] = outside
     out = Path(out_dir)
     write_npy(out / "patches.npy", patches)
@@ -333,15 +345,20 @@ def run(
         "window_s": cal["window_s"],
         "max_advancement_m": cal["max_advancement_m"],
         "fill_m": pcfg["fill_m"],
+        "max_outside_fraction": pcfg["max_outside_fraction"],
         "rate_hz": pcfg["rate_hz"],
-        "robot": robot_geometry,
+        "steady_start_s": cal["steady_start_s"],
+        "heading_window_s": cal["heading_window_s"],
+        "footprint": footprint,
         "poses_in": poses_in,
         "poses_subsampled": int(len(on_map)),
         "skipped": skipped,
         "empty_run_files": empty,
         "samples": int(len(samples)),
         "traversable": int(samples["label"].sum()),
+        "failure_windows": int(samples["failure"].sum()),
         "with_outside_pixels": int((outside > 0).sum()),
+        **_episode_counts(drops_jsons or []),
     }
     write_json(out / "geometry.json", info)
     # The rule's log: skips are reported, never silent.
@@ -352,6 +369,23 @@ def run(
         file=sys.stderr,
     )
     return info
+
+
+def _episode_counts(drops_jsons: list[str]) -> dict:
+    """Simulated episodes of the map by end reason, and the cleaning counts (pose rows)."""
+    from krocktrav.data.advancement import COUNTS
+    from krocktrav.io import read_json
+    from krocktrav.sim.topics import END_REASONS
+
+    episodes = [e for p in drops_jsons for e in read_json(p)["episodes"]]
+    ends = pd.Series([e.get("end_reason", "time") for e in episodes], dtype=object)
+    return {
+        "episodes": {
+            "simulated": len(episodes),
+            **{r: int((ends == r).sum()) for r in END_REASONS},
+        },
+        "cleaning": {k: int(sum(e[k] for e in episodes)) for k in COUNTS},
+    }
 
 
 def load(patch_dir: str | os.PathLike, mmap: bool = True) -> tuple[np.ndarray, pd.DataFrame]:

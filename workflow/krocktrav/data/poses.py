@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.io import write_parquet
-from krocktrav.sim.topics import JOINT_TOPIC, POSE_TOPIC
+from krocktrav.sim.topics import END_REASONS, JOINT_TOPIC, POSE_TOPIC
 
 
 class LogError(ValueError):
@@ -76,6 +76,10 @@ def _to_frame(path, poses, joints, meta) -> pd.DataFrame:
     if (ep < 0).any():
         raise LogError(f"{path}: poses before the first episode start")
     roll, pitch, yaw = _euler(p[:, 4:8])
+    reasons = [e.get("end_reason", "time") for e in episodes]
+    unknown = sorted(set(reasons) - set(END_REASONS))
+    if unknown:
+        raise LogError(f"{path}: episodes end for unknown reasons {unknown}; known {END_REASONS}")
     df = pd.DataFrame(
         {
             "episode": ep.astype(np.int32),
@@ -90,6 +94,12 @@ def _to_frame(path, poses, joints, meta) -> pd.DataFrame:
             "roll": roll,
             "pitch": pitch,
             "yaw": yaw,
+            # Why the pose's episode ended, and when: cleaning labels the windows that
+            # reach a flip (docs/formats.md).
+            "end_reason": pd.Categorical(
+                np.array(reasons, dtype=object)[ep], categories=list(END_REASONS)
+            ),
+            "end_s": np.array([e["end_s"] for e in episodes], np.float64)[ep],
         }
     )
     names = meta["robot"].get("joint_names") or []

@@ -52,22 +52,40 @@ properties:
         items: {type: integer, minimum: 0}
         minItems: 1
         default: [0]
+      test_seeds:
+        type: [array, "null"]
+        items: {type: integer, minimum: 0}
+        minItems: 1
+        default: null
+        description: >
+          seeds of the test maps (one job each); null = the same as seeds. Test maps need
+          more runs than training maps: a test AUC's 95% bootstrap interval over runs
+          narrows as 1 / sqrt(runs) (docs/patches.md, "Test sets sized to rank")
       episodes_per_job: {type: integer, minimum: 1, default: 10}
       episode_s: {type: number, exclusiveMinimum: 0, default: 10.0, description: simulated seconds per episode}
       pose_rate_hz: {type: number, exclusiveMinimum: 0, maximum: 240, default: 50}
-      spawn: {type: string, enum: [random, flat], default: random}
+      spawn: {type: string, enum: [random, flat], default: random, description: "where episodes start on maps whose spec sets no spawn: random (anywhere) or flat (flat ground only)"}
       drop_height_m: {type: number, minimum: 0, maximum: 1, default: 0.05}
       settle_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds standing still after the drop}
-      edge_margin_m: {type: number, minimum: 0, default: 0.44}
-      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0}
+      edge_margin_m: {type: number, minimum: 0, default: 0.44, description: spawns keep this far from the map edge; an episode ends (censored) when the robot comes closer}
+      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0, description: "an episode ends as flipped when the body's up axis is tilted more than this from world z (pitch or roll)"}
   cleaning:
     type: object
     additionalProperties: false
     default: {}
     properties:
-      drop_first_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds dropped at each episode start (settle)}
-      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0}
-      edge_margin_m: {type: number, minimum: 0, default: 0.44}
+      drop_first_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds dropped at each episode start (settle; the walk starts here)}
+      steady_tolerance:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.05
+        description: >
+          windows start once the gait is steady: on the calibration map, the first time
+          after which every stride's speed stays within this fraction of the steady speed
+          (calibration.json steady_start_s); earlier rows are dropped as ramp_in
+      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0, description: "a flip: the body's up axis tilted more than this from world z; rows from the first flip on are dropped and windows reaching it are kept as failures (not traversable)"}
+      edge_margin_m: {type: number, minimum: 0, default: 0.44, description: "rows from the first pose this close to the map edge are dropped (censored, not a failure)"}
   advancement:
     type: object
     additionalProperties: false
@@ -96,8 +114,11 @@ properties:
         type: number
         minimum: 0
         maximum: 1
-        default: 1.0
-        description: samples whose patch has a larger share of pixels off the map are dropped and counted (1 keeps all; outside_fraction flags them)
+        default: 0.0
+        description: >
+          samples whose patch has a larger share of pixels off the map are dropped and
+          counted (patch_off_map). Default 0: a patch is never given off-map pixels (fill_m
+          would be a cliff or ledge that is not there); 1 keeps all, filled with fill_m
   dataset:
     type: object
     additionalProperties: false

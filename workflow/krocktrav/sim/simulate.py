@@ -33,7 +33,7 @@ class Episode:
     yaw: float
     z: float
     end_s: float = 0.0
-    end_reason: str = "time"
+    end_reason: str = "time"  # one of topics.END_REASONS
 
 
 def job_rng(map_name: str, seed: int) -> np.random.Generator:
@@ -76,8 +76,9 @@ def spawn_poses(
         rows, cols = rows[inside], cols[inside]
         if len(rows) == 0:
             raise KrockError(
-                f"map {hm.meta.get('spec', '')}: no flat ground for spawn='flat' "
-                f"(footprint {footprint_m} m, tolerance {flat_tolerance_m} m)"
+                f"{hm.meta.get('spec', 'map')}: spawn 'flat' finds no flat ground (height "
+                f"range <= {flat_tolerance_m} m over a {footprint_m:.2f} m disc, at least "
+                f"{margin_m} m from the edge); set 'spawn: random' in the spec"
             )
         pick = rng.integers(0, len(rows), n)
         # Jitter within the chosen pixel so spawns are not on a grid.
@@ -105,15 +106,18 @@ def _code_version() -> str:
         return __version__
 
 
-def _tilt(quat: np.ndarray) -> tuple[float, float]:
-    import pybullet
+def run_job(
+    cfg: dict,
+    map_name: str,
+    heightmap_path: str,
+    seed: int,
+    out_mcap: str,
+    spawn: str | None = None,
+) -> None:
+    """Simulate `episodes_per_job` episodes of one map and seed; write one MCAP atomically.
 
-    roll, pitch, _ = pybullet.getEulerFromQuaternion(quat)
-    return roll, pitch
-
-
-def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: str) -> None:
-    """Simulate `episodes_per_job` episodes of one map and seed; write one MCAP atomically."""
+    `spawn` is the map's spawn strategy (its spec's `spawn` field); None takes the config's
+    `simulation.spawn`."""
     import foxglove
     import pybullet
     from foxglove.channels import PoseInFrameChannel
@@ -127,6 +131,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     sim, rcfg = cfg["simulation"], cfg["robot"]
     hm = Heightmap.load(heightmap_path)
     rng = job_rng(map_name, seed)
+    spawn = spawn or sim["spawn"]
 
     client = BulletClient(pybullet.DIRECT)
     physics = robot.configure_physics(client)
@@ -139,7 +144,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
         hm,
         sim["episodes_per_job"],
         sim["edge_margin_m"],
-        sim["spawn"],
+        spawn,
         footprint_m=geometry["length_m"],
     )
     dt = 1.0 / sim["pose_rate_hz"]
@@ -201,9 +206,8 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                 if names is None:
                     names = list(jn)
                 joint_ch.log(json.dumps(msg, separators=(",", ":")).encode(), log_time=t_ns)
-                roll, pitch = _tilt(quat)
                 episode.end_s = k * dt
-                if max(abs(roll), abs(pitch)) > sim["max_tilt_rad"]:
+                if robot.tilt(quat) > sim["max_tilt_rad"]:
                     episode.end_reason = "flipped"
                     break
                 if hm.distance_to_edge(pos[0], pos[1]) < sim["edge_margin_m"]:
@@ -224,7 +228,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                 "pose_rate_hz": sim["pose_rate_hz"],
                 "episode_s": sim["episode_s"],
                 "settle_s": sim["settle_s"],
-                "spawn": sim["spawn"],
+                "spawn": spawn,
                 "drop_height_m": sim["drop_height_m"],
             },
         )

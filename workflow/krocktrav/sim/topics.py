@@ -13,3 +13,6 @@ JOINT_SCHEMA = {
         "velocity": {"type": "array", "items": {"type": "number"}},
     },
 }
+# Why an episode ended (`episodes` metadata record, `end_reason`): its time ran out, the
+# robot came within the edge margin, or it tipped over (a failure: docs/patches.md).
+END_REASONS = ("time", "edge", "flipped")

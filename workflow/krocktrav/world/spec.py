@@ -40,10 +40,12 @@ class MapEntry:
     name: str
     spec_path: Path
     height_scale: float
+    spawn: str | None = None  # the spec's spawn strategy; None: the config's simulation.spawn
 
 
 # --------------------------------------------------------------------------- the schema
 
+SPAWN_STRATEGIES = ("random", "flat")
 _FINITE = {"type": "number", "finite": True}
 _POSITIVE = {**_FINITE, "exclusiveMinimum": 0}
 _BOUNDS = {
@@ -102,6 +104,9 @@ SPEC_SCHEMA: dict = {
             "uniqueItems": True,
         },
         "params": {"type": ["object", "null"]},
+        # Where episodes start: anywhere (random) or on flat ground only (flat: obstacle
+        # maps such as holes, where random spawns land tilted in a hole).
+        "spawn": {"enum": list(SPAWN_STRATEGIES)},
     },
 }
 
@@ -173,6 +178,7 @@ def _validate(
         "resolution_m": float(spec["resolution_m"]),
         "height_scales": [float(s) for s in spec.get("height_scales", [1.0])],
         "params": {k: _normalise(p, params.get(k)) for k, p in decl.items()},
+        "spawn": spec.get("spawn"),
     }
     size = spec.get("size_m")
     if size is None and family != "import":
@@ -299,13 +305,14 @@ def catalog(maps_dir: str | os.PathLike) -> dict[str, MapEntry]:
     if not maps_dir.is_dir():
         raise SpecError(f"{maps_dir}: maps folder does not exist")
     for spec_path in sorted(maps_dir.rglob("*.yaml")):
-        scales = load_spec(spec_path)["height_scales"]
+        spec = load_spec(spec_path)
+        scales = spec["height_scales"]
         for name, scale in zip(map_names(spec_path, scales), scales, strict=True):
             if name in entries:
                 raise SpecError(
                     f"{spec_path}: map name '{name}' already defined by {entries[name].spec_path}"
                 )
-            entries[name] = MapEntry(name, spec_path, float(scale))
+            entries[name] = MapEntry(name, spec_path, float(scale), spec["spawn"])
     return entries
 
 
