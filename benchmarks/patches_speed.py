@@ -3,8 +3,9 @@ straightforward per-patch numpy loop (patches.cut_loop), timed in the same run.
 
     .venv/bin/python benchmarks/patches_speed.py [--n 20000] [--loop-n 1000]
 
-Geometry: the Krock URDF's measured body and results/small/calibration.json when it
-exists (else the reference speed, 0.35 m/s over 2 s), plus the prior thesis's 0.72 m
+Geometry: Krock's measured footprint (sim.robot.gait_footprint) and
+results/small/calibration.json when it exists (else the reference speed, 0.35 m/s over
+2 s), plus the prior thesis's 0.72 m
 behind / 0.84 m ahead for comparison. Map: 10 x 10 m at 2 cm, smooth random terrain;
 poses at least 0.44 m from the edge (the cleaning margin), uniform yaw. Prints
 patches/s for both, their ratio and the largest difference between the two (m).
@@ -67,9 +68,9 @@ def main() -> None:
     a = ap.parse_args()
     cv2.setNumThreads(1)
 
-    from krocktrav.sim.robot import body_geometry
+    from krocktrav.sim.robot import gait_footprint
 
-    robot = body_geometry()
+    robot = gait_footprint()
     if CALIBRATION.exists():
         cal = json.loads(CALIBRATION.read_text())
         source = str(CALIBRATION)
@@ -77,9 +78,9 @@ def main() -> None:
         cal = {"max_advancement_m": 0.35 * 2.0}
         source = "reference speed 0.35 m/s x 2 s"
     cases = {
-        f"Krock URDF + {source}": geometry(robot, cal, 0.02),
+        f"Krock footprint + {source}": geometry(robot, cal, 0.02),
         "prior thesis (0.72 m behind, 0.84 m ahead)": geometry(
-            {"length_m": 0.86, "head_offset_m": 0.14}, {"max_advancement_m": 0.70}, 0.02
+            {"behind_m": 0.72, "ahead_m": 0.14}, {"max_advancement_m": 0.70}, 0.02
         ),
     }
     hm = terrain()

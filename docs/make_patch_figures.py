@@ -2,11 +2,12 @@
 
     .venv/bin/python docs/make_patch_figures.py
 
-docs/img/patch_layout.png: the patch around the Krock footprint (URDF-measured body,
-calibrated reach). docs/img/patch_wall_check.png: a map with a 20 cm wall 0.75 m ahead
-of the robot and a 4 cm one under its legs, cut with patches.cut for windows of 1, 2 and
-3 s: the far wall enters as the window (and so the reach) grows; the near one is always
-inside. The reach per window is the calibration's p99 flat-ground advancement
+docs/img/patch_layout.png: the patch around the Krock footprint (the whole body over a
+gait cycle, measured by driving the model; calibrated reach).
+docs/img/patch_wall_check.png: a map with a 20 cm wall 0.75 m ahead of the robot and a
+4 cm one under its legs, cut with patches.cut for windows of 1, 2 and 3 s: the far wall
+enters as the window (and so the reach) grows; the near one is always inside. The reach
+per window is the calibration's p99 flat-ground advancement
 (results/small/calibration.json when present, else the reference 0.35 m/s).
 """
 
@@ -23,7 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from krocktrav.data.patches import cut, geometry  # noqa: E402
-from krocktrav.sim.robot import body_geometry  # noqa: E402
+from krocktrav.sim.robot import body_geometry, gait_footprint  # noqa: E402
 from krocktrav.world.heightmap import Heightmap  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,22 +52,32 @@ def wall_map() -> tuple[Heightmap, tuple[float, float]]:
     return Heightmap(h, RES), pose
 
 
-def layout(robot: dict, reach: float, window_s: float, source: str) -> None:
-    geo = geometry(robot, {"max_advancement_m": reach}, RES)
+def layout(fp: dict, body: dict, reach: float, window_s: float, source: str) -> None:
+    geo = geometry(fp, {"max_advancement_m": reach}, RES)
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
     x0, x1 = -geo.behind_m, geo.ahead_m
     hw = geo.half_width_m
     ax.add_patch(mpatches.Rectangle((x0, -hw), x1 - x0, 2 * hw, fill=False, lw=1.5))
-    head, tail = robot["head_offset_m"], robot["length_m"] - robot["head_offset_m"]
-    bw = robot.get("body_width_m", 0.13)
+    head, tail = fp["ahead_m"], fp["behind_m"]
     ax.add_patch(
         mpatches.Rectangle(
-            (-tail, -bw / 2),
+            (-tail, -fp["right_m"]),
             tail + head,
+            fp["left_m"] + fp["right_m"],
+            color="tab:green",
+            alpha=0.25,
+            label="whole body over a gait cycle (every link, legs and feet)",
+        )
+    )
+    bw, btail = body["body_width_m"], body["tail_offset_m"]
+    ax.add_patch(
+        mpatches.Rectangle(
+            (-btail, -bw / 2),
+            btail + body["head_offset_m"],
             bw,
             color="tab:green",
-            alpha=0.5,
-            label="body (URDF footprint)",
+            alpha=0.6,
+            label="girdles, trunk and head at rest",
         )
     )
     ax.add_patch(
@@ -92,10 +103,10 @@ def layout(robot: dict, reach: float, window_s: float, source: str) -> None:
         (
             x0,
             0,
-            f"behind {geo.behind_m:.2f} m\n= length - head\n({robot['length_m']:.3f} - {head:.3f})",
+            f"behind {geo.behind_m:.2f} m\n(hind feet: {fp['behind_m']:.3f} m)",
             False,
         ),
-        (0, head, f"head {head:.3f} m", True),
+        (0, head, f"front {head:.3f} m", True),
         (head, x1, f"max advancement {reach:.2f} m\n(p99 flat ground, {window_s:g} s)", False),
     ):
         ax.annotate("", xy=(a, y), xytext=(b, y), arrowprops={"arrowstyle": "<->"})
@@ -126,6 +137,7 @@ def layout(robot: dict, reach: float, window_s: float, source: str) -> None:
 
 
 def wall_check(robot: dict, reach: dict[int, float], source: str) -> None:
+    """`robot`: the footprint (behind_m, ahead_m, left_m, right_m)."""
     hm, pose = wall_map()
     fig, axes = plt.subplots(2, 3, figsize=(11, 6.2), gridspec_kw={"height_ratios": [3, 1.3]})
     for j, (w, r) in enumerate(reach.items()):
@@ -135,7 +147,7 @@ def wall_check(robot: dict, reach: dict[int, float], source: str) -> None:
         mid = p[0, geo.pose_row]
         far_in = bool(mid[np.abs(s - FAR_M) < 0.03].max(initial=0) > FAR_H - 0.01)
         near_in = bool(mid[np.abs(s - NEAR_M) < 0.03].max(initial=0) > NEAR_H - 0.005)
-        if not near_in or far_in != (r + robot["head_offset_m"] > FAR_M + 0.03):
+        if not near_in or far_in != (r + robot["ahead_m"] > FAR_M + 0.03):
             raise AssertionError(f"wall check failed for {w} s: near {near_in}, far {far_in}")
         ax = axes[0, j]
         hw = geo.half_width_m
@@ -175,10 +187,10 @@ def wall_check(robot: dict, reach: dict[int, float], source: str) -> None:
 
 def main() -> None:
     IMG.mkdir(parents=True, exist_ok=True)
-    robot = body_geometry()
+    fp = gait_footprint()
     reach, source = reaches()
-    layout(robot, reach[2], 2, source)  # the configured (reference) 2 s window
-    wall_check(robot, reach, source)
+    layout(fp, body_geometry(), reach[2], 2, source)  # the configured (reference) 2 s window
+    wall_check(fp, reach, source)
     print(f"wrote {IMG / 'patch_layout.png'} and {IMG / 'patch_wall_check.png'}")
 
 

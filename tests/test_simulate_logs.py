@@ -27,7 +27,8 @@ def cfg():
     c = validate(
         {
             "maps": {"train": ["x"], "test": ["y"]},
-            "simulation": {"episodes_per_job": 2, "episode_s": 3.0},
+            # The 4 x 5 m map is small: spawns 0.44 m from the edge, not the default 1.2 m.
+            "simulation": {"episodes_per_job": 2, "episode_s": 3.0, "spawn_margin_m": 0.44},
         }
     )
     c["robot"]["urdf"] = str(ROOT / "robots/krock/krock.urdf")
@@ -145,6 +146,9 @@ def test_the_map_spawn_strategy_overrides_the_config(cfg, tmp_path):
     _, meta = read_mcap(tmp_path / "a.mcap")
     assert meta["job"]["spawn"] == "flat" and cfg["simulation"]["spawn"] == "random"
     assert all(e["x"] > 2.0 + 0.2 for e in meta["episodes"])
+    margin = meta["job"]["spawn_margin_m"]
+    assert margin == one["simulation"]["spawn_margin_m"]
+    assert all(min(e["x"], 4 - e["x"], e["y"], 3 - e["y"]) >= margin for e in meta["episodes"])
     # No flat ground at all: the first job stops, naming the spec and the way out.
     Heightmap(rng.uniform(0, 0.15, (151, 201)), 0.02, meta={"spec": "maps/holes.yaml"}).save(
         tmp_path / "rough.npy"

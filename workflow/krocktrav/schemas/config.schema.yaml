@@ -67,8 +67,24 @@ properties:
       spawn: {type: string, enum: [random, flat], default: random, description: "where episodes start on maps whose spec sets no spawn: random (anywhere) or flat (flat ground only)"}
       drop_height_m: {type: number, minimum: 0, maximum: 1, default: 0.05}
       settle_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds standing still after the drop}
-      edge_margin_m: {type: number, minimum: 0, default: 0.44, description: spawns keep this far from the map edge; an episode ends (censored) when the robot comes closer}
-      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0, description: "an episode ends as flipped when the body's up axis is tilted more than this from world z (pitch or roll)"}
+      edge_margin_m: {type: number, minimum: 0, default: 0.44, description: an episode ends (censored) when the robot comes closer than this to the map edge}
+      spawn_margin_m:
+        type: number
+        minimum: 0
+        default: 1.2
+        description: >
+          spawns keep this far from the map edge: about the patch's reach from the pose
+          (sqrt(0.92^2 + 0.72^2) = 1.17 m), so that patches, which may not leave the map
+          (patches.max_outside_fraction), are on the map from an episode's start
+      max_tilt_rad:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 3.1416
+        default: 1.57
+        description: >
+          an episode ends as flipped when the body's up axis tilts more than this from world
+          z, by pitch or roll (1.57: past vertical; on the maps no episode came back from
+          beyond 1.57 rad, one came back from 1.56)
   cleaning:
     type: object
     additionalProperties: false
@@ -84,7 +100,15 @@ properties:
           windows start once the gait is steady: on the calibration map, the first time
           after which every stride's speed stays within this fraction of the steady speed
           (calibration.json steady_start_s); earlier rows are dropped as ramp_in
-      max_tilt_rad: {type: number, exclusiveMinimum: 0, default: 2.0, description: "a flip: the body's up axis tilted more than this from world z; rows from the first flip on are dropped and windows reaching it are kept as failures (not traversable)"}
+      max_tilt_rad:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 3.1416
+        default: 1.57
+        description: >
+          a flip: the body's up axis tilted more than this from world z (or the simulator
+          ended the episode as flipped); rows from the first flip on are dropped and windows
+          reaching it are kept as failures (not traversable)
       edge_margin_m: {type: number, minimum: 0, default: 0.44, description: "rows from the first pose this close to the map edge are dropped (censored, not a failure)"}
   advancement:
     type: object

@@ -143,7 +143,7 @@ def run_job(
         rng,
         hm,
         sim["episodes_per_job"],
-        sim["edge_margin_m"],
+        sim["spawn_margin_m"],
         spawn,
         footprint_m=geometry["length_m"],
     )
@@ -229,6 +229,9 @@ def run_job(
                 "episode_s": sim["episode_s"],
                 "settle_s": sim["settle_s"],
                 "spawn": spawn,
+                "spawn_margin_m": sim["spawn_margin_m"],
+                "edge_margin_m": sim["edge_margin_m"],
+                "max_tilt_rad": sim["max_tilt_rad"],
                 "drop_height_m": sim["drop_height_m"],
             },
         )
