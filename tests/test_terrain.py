@@ -72,10 +72,10 @@ def test_catalog_has_the_study_maps_and_is_fast():
     } <= families
 
 
-def test_holes_maps_spawn_on_flat_ground_others_take_the_config():
+def test_holes_and_steps_maps_spawn_on_flat_ground_others_take_the_config():
     cat = kspec.catalog(MAPS)
-    holes = {n for n in cat if "_holes_" in n}
-    assert len(holes) >= 3 and all(cat[n].spawn == "flat" for n in holes)
+    flat = {n for n in cat if "_holes_" in n or "_steps_" in n}
+    assert len(flat) >= 7 and all(cat[n].spawn == "flat" for n in flat)
     assert cat["train_bumps_01"].spawn is None and cat["flat"].spawn is None
 
 

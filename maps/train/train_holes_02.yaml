@@ -4,7 +4,7 @@ family: holes
 seed: 112
 size_m: [8, 12]
 resolution_m: 0.02
-# Random spawns land tilted in holes (15-22% of episodes > 0.3 rad): start on flat ground.
+# Random spawns land tilted in holes (10-22% of episodes > 0.3 rad): start on flat ground.
 spawn: flat
 params:
   depth_m: [0.05, 0.4]
