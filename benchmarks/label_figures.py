@@ -8,7 +8,8 @@ direction of travel, the windows reaching a flip and how they are labelled, kept
 tilted past 1.4 rad, the ramp-in on the calibration map, the patch geometry, labels per
 map, samples with off-map pixels and the selected model's error on them (with
 --replicate also on the same patches cut with edge replication), and each test map's
-AUC with its 95% bootstrap interval over runs and the runs that would make it +-0.03.
+AUC with its 95% bootstrap interval over runs and the runs that would make it +-0.03
+(with --scaling also the half width on random subsets of the runs).
 
 Reads only files every version of the pipeline writes (MCAP metadata, pose tables,
 patch folders, dataset card, the selected model), so the same script measures a study
@@ -81,20 +82,21 @@ def travel_direction(df: pd.DataFrame, half_s: float) -> tuple[np.ndarray, np.nd
     return np.arctan2(dy, dx).to_numpy(), np.hypot(dx, dy).to_numpy()
 
 
-def heading_spread(df: pd.DataFrame, from_s: float) -> dict:
-    """Std (deg) of the pose yaw and of the stride-averaged heading about the stride-centred
-    direction of travel, on moving poses (>= 0.1 m per stride) from `from_s` on."""
+def heading_spread(df: pd.DataFrame, from_s: float, min_stride_m: float = 0.1) -> dict:
+    """Std and robust std (1.4826 MAD), in degrees, of the pose yaw and of the
+    stride-averaged heading about the stride-centred direction of travel, on poses from
+    `from_s` on that move at least `min_stride_m` per stride; and the std of their change
+    from one 5 Hz sample to the next (what swings a patch's far edge)."""
     h = heading(df, STRIDE_S)
     travel, dist = travel_direction(df, STRIDE_S / 2)
-    ok = (df["t"].to_numpy() >= from_s) & np.isfinite(travel) & (dist > 0.1)
+    ok = (df["t"].to_numpy() >= from_s) & np.isfinite(travel) & (dist > min_stride_m)
     out = {"poses": int(ok.sum())}
     for name, v in (("yaw", df["yaw"].to_numpy()), ("heading", h)):
         d = np.degrees(_wrap(v[ok] - travel[ok]))
         out[f"{name}_std_deg"] = float(d.std())
-        out[f"{name}_p95_abs_deg"] = float(np.percentile(np.abs(d), 95))
-    # Sample-to-sample swing at 5 Hz (what moves a patch's far edge from one sample to the
-    # next); rows are in episode and time order, 10 poses = 0.2 s at 50 Hz.
-    for name, v in (("yaw", df["yaw"].to_numpy()), ("heading", h)):
+        out[f"{name}_robust_std_deg"] = float(1.4826 * np.median(np.abs(d - np.median(d))))
+        # Rows are in episode and time order, 10 poses = 0.2 s at 50 Hz; near an episode's
+        # ends the travel direction is NaN, so a pair never spans two episodes.
         step = _wrap(v[10:] - v[:-10])[ok[10:] & ok[:-10]]
         out[f"{name}_5hz_step_std_deg"] = float(np.degrees(step).std())
     return out
@@ -106,6 +108,7 @@ def main() -> None:
     ap.add_argument("--calibration-map", default="flat")
     ap.add_argument("--window-s", type=float, default=2.0)
     ap.add_argument("--replicate", action="store_true", help="recut off-map test patches")
+    ap.add_argument("--scaling", action="store_true", help="interval width on run subsets")
     a = ap.parse_args()
     r = a.results
     card = json.loads((r / "dataset/card.json").read_text())
@@ -133,8 +136,13 @@ def main() -> None:
 
     print("\n## heading against the stride-centred direction of travel (moving poses)")
     cal = poses(r, [a.calibration_map])
-    for name, frame in (("calibration map", cal), ("study maps", df)):
-        print(name, json.dumps({k: round(v, 2) for k, v in heading_spread(frame, 2.5).items()}))
+    for name, frame, stride_m in (
+        ("calibration map", cal, 0.1),
+        ("study maps, >= 0.1 m per stride", df, 0.1),
+        ("study maps, >= 0.3 m per stride", df, 0.3),
+    ):
+        spread = heading_spread(frame, 2.5, stride_m)
+        print(name, json.dumps({k: round(v, 2) for k, v in spread.items()}))
 
     print("\n## ramp-in on the calibration map: mean advancement over the window by start time")
     cal["heading"] = heading(cal, STRIDE_S)
@@ -238,6 +246,27 @@ def main() -> None:
             if a.replicate:
                 line += f"; edge-replicated: {_replicated_error(r, m, ps, edge, model):.3f}"
         print(line)
+        if a.scaling:
+            print("   half width by runs (random subsets, mean of 5):", _scaling(y, p, runs))
+
+
+def _scaling(y: np.ndarray, p: np.ndarray, runs: np.ndarray) -> str:
+    """The bootstrap half width on random subsets of the runs: does it shrink as
+    1 / sqrt(runs)? (c = half width x sqrt(runs) should stay about constant.)"""
+    rng = np.random.default_rng(0)
+    names = np.unique(runs)
+    out = []
+    for k in sorted({len(names) // 4, len(names) // 2, 3 * len(names) // 4, len(names)}):
+        if k < 5:
+            continue
+        widths = []
+        for rep in range(5 if k < len(names) else 1):
+            pick = np.isin(runs, rng.choice(names, k, replace=False))
+            lo, hi = bootstrap_interval(y[pick], p[pick], runs[pick], seed=rep)
+            widths.append((hi - lo) / 2)
+        hw = float(np.nanmean(widths))
+        out.append(f"{k} runs +-{hw:.3f} (c {hw * math.sqrt(k):.2f})")
+    return "; ".join(out)
 
 
 def _replicated_error(r: Path, m: str, ps, edge: np.ndarray, model) -> float:

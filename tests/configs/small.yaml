@@ -1,4 +1,5 @@
-# A small study that runs the whole DAG in a few minutes on 2 cores:
+# A small study that runs the whole DAG in a few minutes on 2 cores (small_test is 7 x 7 m
+# so that enough runs keep clear of its edge to give both classes):
 #   snakemake --cores all --configfile tests/configs/small.yaml
 maps_dir: tests/maps
 results: results/small
@@ -10,8 +11,12 @@ maps:
 simulation:
   seeds: [0, 1]
   calibration_seeds: [0]
+  # Test maps get more runs than training maps (docs/patches.md, test sets sized to rank).
+  test_seeds: [0, 1, 2]
   episodes_per_job: 3
   episode_s: 6.0
+  # Small maps (5-6 m): spawns nearer the edge than the default 1.2 m.
+  spawn_margin_m: 0.6
 patches:
   rate_hz: 10
 dataset:

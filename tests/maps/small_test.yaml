@@ -1,5 +1,5 @@
 family: bumps
-size_m: [5.0, 6.0]
+size_m: [7.0, 7.0]
 resolution_m: 0.02
 seed: 7
-params: {height_m: [0.05, 0.35], period_m: 1.0}
+params: {height_m: [0.05, 0.35], period_m: 0.8}
