@@ -36,7 +36,7 @@ class Episode:
     yaw: float
     z: float
     end_s: float = 0.0
-    end_reason: str = "time"
+    end_reason: str = "time"  # one of topics.END_REASONS
 
 
 def job_rng(map_name: str, seed: int) -> np.random.Generator:
@@ -81,8 +81,9 @@ def spawn_poses(
         rows, cols = rows[inside], cols[inside]
         if len(rows) == 0:
             raise KrockError(
-                f"map {hm.meta.get('spec', '')}: no flat ground for spawn='flat' "
-                f"(footprint {footprint_m} m, tolerance {flat_tolerance_m} m)"
+                f"{hm.meta.get('spec', 'map')}: spawn 'flat' finds no flat ground (height "
+                f"range <= {flat_tolerance_m} m over a {footprint_m:.2f} m disc, at least "
+                f"{margin_m} m from the edge); set 'spawn: random' in the spec"
             )
         pick = rng.integers(0, len(rows), n)
         # Jitter within the chosen pixel so spawns are not on a grid.
@@ -121,8 +122,18 @@ def _malloc_for_big_allocations() -> None:
         pass
 
 
-def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: str) -> None:
-    """Simulate `episodes_per_job` episodes of one map and seed; write one MCAP atomically."""
+def run_job(
+    cfg: dict,
+    map_name: str,
+    heightmap_path: str,
+    seed: int,
+    out_mcap: str,
+    spawn: str | None = None,
+) -> None:
+    """Simulate `episodes_per_job` episodes of one map and seed; write one MCAP atomically.
+
+    `spawn` is the map's spawn strategy (its spec's `spawn` field); None takes the config's
+    `simulation.spawn`."""
     import foxglove
     import pybullet
     from foxglove.channels import PoseInFrameChannel
@@ -137,6 +148,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     sim, rcfg = cfg["simulation"], cfg["robot"]
     hm = Heightmap.load(heightmap_path)
     rng = job_rng(map_name, seed)
+    spawn = spawn or sim["spawn"]
 
     client = BulletClient(pybullet.DIRECT)
     physics = robot.configure_physics(client)
@@ -148,8 +160,8 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
         rng,
         hm,
         sim["episodes_per_job"],
-        sim["edge_margin_m"],
-        sim["spawn"],
+        sim["spawn_margin_m"],
+        spawn,
         footprint_m=geometry["length_m"],
     )
     dt = 1.0 / sim["pose_rate_hz"]
@@ -245,7 +257,10 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                 "pose_rate_hz": sim["pose_rate_hz"],
                 "episode_s": sim["episode_s"],
                 "settle_s": sim["settle_s"],
-                "spawn": sim["spawn"],
+                "spawn": spawn,
+                "spawn_margin_m": sim["spawn_margin_m"],
+                "edge_margin_m": sim["edge_margin_m"],
+                "max_tilt_rad": sim["max_tilt_rad"],
                 "drop_height_m": sim["drop_height_m"],
             },
         )
