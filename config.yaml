@@ -31,3 +31,5 @@ train:
   sweep:
     - {lr: 0.001}
     - {lr: 0.003}
+    # The one-pass network (docs/travmap.md): its AUC beside the others.
+    - {model: onepass, lr: 0.003}

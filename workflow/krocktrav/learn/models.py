@@ -6,6 +6,8 @@ from collections.abc import Callable
 
 import torch
 from torch import nn
+from torch.nn.utils import parametrize
+from torch.nn.utils.fusion import fuse_conv_bn_weights
 
 from krocktrav.errors import KrockError
 
@@ -89,9 +91,91 @@ class SmallCNN(nn.Module):
         return self.fc(self.conv(x))[:, 0]
 
 
+class ZeroSum(nn.Module):
+    """Weight parametrisation: every kernel minus its own mean, so each sums to zero and a
+    constant added to the input (the per-patch height offset) changes nothing."""
+
+    def forward(self, w):
+        return w - w.mean(dim=(1, 2, 3), keepdim=True)
+
+
+class OnePassCNN(nn.Module):
+    """A CNN that maps a whole terrain in one pass (docs/travmap.md).
+
+    Valid (unpadded) convolutions only, and first-layer kernels that sum to zero (ZeroSum),
+    so the logit of a patch equals `dense_logits` of a bigger canvas at that patch's place,
+    to float rounding, without subtracting the pose height. The stem has stride 4 (the
+    total stride); its 7 or 9 px kernel makes the patch's every pixel count. Without
+    padding nothing tells a convolution where it is in the patch, so the head is linear
+    over the mean features of a `regions` x `regions` grid of the patch (behind / ahead,
+    left / right) instead of one global average.
+    """
+
+    stride = 4
+
+    def __init__(self, pixels: int, width: int = 32, regions: int = 4):
+        super().__init__()
+        k1 = 7 if pixels % 4 == 3 else 9  # (pixels - k1) divisible by the stride
+
+        def block(cin, cout, k, stride=1):
+            return [nn.Conv2d(cin, cout, k, stride), nn.BatchNorm2d(cout), nn.ReLU(inplace=True)]
+
+        self.body = nn.Sequential(
+            *block(1, width // 2, k1, self.stride),
+            *block(width // 2, width, 3),
+            *block(width, width, 3),
+            *block(width, width, 3),
+        )
+        parametrize.register_parametrization(self.body[0], "weight", ZeroSum())
+        self.side = (pixels - k1) // self.stride + 1 - 6  # the body's output side per patch
+        if self.side < regions:
+            raise KrockError(
+                f"model 'onepass' needs patches of at least {k1 + 36} px, got {pixels}"
+            )
+        self.regions = regions
+        self.fc = nn.Linear(width * regions * regions, 1)
+
+    def features(self, x):
+        return self.body(x)
+
+    def forward(self, x):
+        pooled = nn.functional.adaptive_avg_pool2d(self.features(x), self.regions)
+        return self.fc(pooled.flatten(1))[:, 0]
+
+    def dense_logits(self, canvas: torch.Tensor) -> torch.Tensor:
+        """(1, 1, H, W) heights (eval mode) -> (h, w) logits: (i, j) is the patch whose
+        top-left pixel is (stride * i, stride * j), h = (H - pixels) // stride + 1.
+
+        BatchNorm is folded into the convolutions; the head's region means become box
+        filters (avg_pool2d, stride 1) of a 1x1 convolution, read at each region's offset."""
+        F = nn.functional
+        y = canvas
+        layers = list(self.body)
+        for conv, bn in zip(layers[0::3], layers[1::3], strict=True):
+            w, b = fuse_conv_bn_weights(
+                conv.weight, conv.bias, bn.running_mean, bn.running_var, bn.eps, bn.weight, bn.bias
+            )
+            y = F.relu(F.conv2d(y, w, b, conv.stride), inplace=True)
+        g, f = self.regions, self.side
+        w = self.fc.weight[0].reshape(-1, g, g)  # (C, g, g): flatten order of forward
+        per_region = F.conv2d(y, w.permute(1, 2, 0).reshape(g * g, -1, 1, 1))
+        per_region = per_region.contiguous()  # one plane per region, for the box filters
+        h, wd = y.shape[-2] - f + 1, y.shape[-1] - f + 1
+        out = torch.full((h, wd), float(self.fc.bias[0]))
+        # adaptive_avg_pool2d's regions: [floor(i f / g), ceil((i + 1) f / g)).
+        edges = [(i * f // g, -(-(i + 1) * f // g)) for i in range(g)]
+        for a, (r0, r1) in enumerate(edges):
+            box = F.avg_pool2d(per_region[:, a * g : (a + 1) * g], (r1 - r0, 1), 1)[0]
+            for b, (c0, c1) in enumerate(edges):
+                plane = box[b, r0 : r0 + h]
+                out += F.avg_pool1d(plane[:, None, c0:], c1 - c0, 1)[:, 0, :wd]
+        return out
+
+
 REGISTRY: dict[str, Callable[[int], nn.Module]] = {
     "microresnet": lambda pixels: MicroResNet(),
     "cnn": lambda pixels: SmallCNN(pixels),
+    "onepass": lambda pixels: OnePassCNN(pixels),
 }
 
 
