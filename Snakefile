@@ -1,5 +1,6 @@
 # The whole study: terrains -> simulation -> logs -> advancement -> patches -> dataset
-# -> training sweep -> selection (validation only) -> evaluation on held-out maps.
+# -> training sweep -> selection (validation only) -> evaluation on held-out maps
+# -> traversability maps of the test and apply maps.
 # Stages live in workflow/rules/, one file each; helpers in common.smk.
 
 
@@ -16,6 +17,7 @@ include: "workflow/rules/patches.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/travmap.smk"
 
 
 rule all:
@@ -26,3 +28,4 @@ rule all:
         trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
         drops=f"{R}/advancement/drops_summary.csv",
         card=f"{R}/dataset/card.json",
+        travmaps=expand(f"{R}/travmap/{{map}}/min.png", map=TRAVMAP_MAPS),

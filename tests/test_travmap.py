@@ -3,6 +3,7 @@ classifying patches one by one, the patch path, unknown pixels and bad input."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -74,3 +75,224 @@ def test_onepass_first_layer_ignores_height_offset_after_training():
 def test_onepass_refuses_patches_too_small():
     with pytest.raises(ValueError, match="onepass"):
         models.build("onepass", 31)
+
+
+# --------------------------------------------------------------------------- maps
+
+GEOMETRY = {
+    "pixels": 63,
+    "resolution_m": 0.02,
+    "behind_m": 0.38,
+    "ahead_m": 0.86,
+    "pose_row": 31,
+    "pose_col": 19,
+}
+
+
+def _model_file(path, name="onepass", temperature=1.7, geometry=None, hm=None) -> str:
+    """A model file as train writes it. With a map `hm`, the head is rescaled so that the
+    logits of its patches spread over about +-3 (probabilities 0.05 .. 0.95)."""
+    from krocktrav.data.patches import PatchGeometry, cut
+
+    geometry = geometry or GEOMETRY
+    pixels = geometry["pixels"]
+    net = _with_statistics(models.build(name, pixels), pixels)
+    if hm is not None:
+        rng = np.random.default_rng(0)
+        (x0, x1, y0, y1), n = hm.bounds, 500
+        geo = PatchGeometry(*(geometry[k] for k in ("resolution_m", "behind_m", "ahead_m")), pixels)
+        xs, ys, yaws = rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(0, 6.3, n)
+        with torch.no_grad():
+            logits = net(models.to_input(cut(hm, xs, ys, yaws, geo)[0]))
+            last = net.fc if name == "onepass" else net.fc[-1]
+            scale = 3.0 * temperature / logits.std()
+            last.weight.mul_(scale)
+            last.bias.sub_(logits.mean()).mul_(scale)
+    torch.save(
+        {
+            "model": name,
+            "pixels": pixels,
+            "state_dict": net.state_dict(),
+            "hyperparameters": {},
+            "geometry": geometry,
+            "temperature": temperature,
+        },
+        path,
+    )
+    return str(path)
+
+
+def _terrain(origin=(1.5, -2.0), resolution=0.025, size=(4.0, 5.0)):
+    """Bumps and a step on a non-square map whose resolution is not the patches'."""
+    from krocktrav.world.heightmap import Heightmap
+
+    nx, ny = round(size[0] / resolution) + 1, round(size[1] / resolution) + 1
+    X, Y = np.meshgrid(np.arange(nx) * resolution, np.arange(ny) * resolution)
+    h = 0.08 * np.sin(3.1 * X) * np.cos(2.3 * Y) + 0.15 * (X + 0.5 * Y > 3.0)
+    return Heightmap(h.astype(np.float32), resolution, origin)
+
+
+def test_one_pass_map_equals_cutting_and_classifying_one_by_one(tmp_path):
+    """Every known value of the one-pass map is the calibrated probability of cutting that
+    pose's patch (exact bilinear oracle, data.patches.cut_loop) and classifying it alone;
+    unknown values are exactly the poses whose patch leaves the map."""
+    from krocktrav.data.patches import cut_loop
+    from krocktrav.learn import predictor
+    from krocktrav.use import travmap
+
+    hm = _terrain()
+    pred = predictor.load(_model_file(tmp_path / "model.pt", hm=hm))
+    geo = travmap.geometry_of(pred)
+    tm = travmap.compute(hm, pred, n_headings=8, stride_px=4)
+    assert tm.method == "one-pass"
+    assert tm.probability.shape == (8, 51, 41)  # every 4th sample of 201 x 161
+    compared, spread = 0, []
+    for k, yaw in enumerate(tm.headings_rad):
+        x, y, _, _ = travmap.lattice_poses(hm, geo, yaw, 4, pred.net.stride)
+        # The evaluated pose lies within the grid cell's reach of its grid point.
+        gx, gy = travmap.grid_xy(hm, 4)
+        gap = np.hypot(x - gx[None, :], y - gy[:, None])
+        assert gap.max() <= tm.pose_offset_max_m + 1e-9
+        values = tm.probability[k]
+        ok = np.isfinite(values)
+        patches = cut_loop(hm, x[ok], y[ok], np.full(ok.sum(), yaw), geo)
+        assert np.abs(pred.predict(patches) - values[ok]).max() < 1e-4
+        # Unknown = the patch has a pixel off the map (cut's own count), nothing else.
+        from krocktrav.data.patches import cut
+
+        inside = hm.bounds
+        on_map = (x >= inside[0]) & (x <= inside[1]) & (y >= inside[2]) & (y <= inside[3])
+        _, outside = cut(hm, x[on_map], y[on_map], np.full(on_map.sum(), yaw), geo)
+        assert np.array_equal(ok[on_map], outside == 0)
+        assert not ok[~on_map].any()
+        compared += int(ok.sum())
+        spread.append(values[ok])
+    spread = np.concatenate(spread)
+    assert compared > 2000 and spread.min() < 0.2 and spread.max() > 0.8  # a real test
+    # min / mean over headings: unknown where any heading is.
+    assert np.array_equal(np.isnan(tm.minimum), np.isnan(tm.probability).any(axis=0))
+    assert np.nanmax(np.abs(tm.minimum - tm.probability.min(axis=0))) == 0
+
+
+def test_patch_path_classifies_every_grid_pose(tmp_path):
+    """Models without one-pass evaluation: the grid poses themselves, cut and classified;
+    the one-pass model run this way agrees with its one-pass map where the poses agree
+    (heading 0 with a lattice that holds the grid points)."""
+    from krocktrav.data.patches import cut
+    from krocktrav.learn import predictor
+    from krocktrav.use import travmap
+
+    hm = _terrain(origin=(0.0, 0.0), resolution=0.02)
+    pred = predictor.load(_model_file(tmp_path / "cnn.pt", name="cnn", hm=hm))
+    geo = travmap.geometry_of(pred)
+    tm = travmap.compute(hm, pred, n_headings=4, stride_px=6)
+    assert tm.method == "patches" and tm.pose_offset_max_m == 0
+    gx, gy = travmap.grid_xy(hm, 6)
+    X, Y = np.meshgrid(gx, gy)
+    for k, yaw in enumerate(tm.headings_rad):
+        patches, outside = cut(hm, X.ravel(), Y.ravel(), np.full(X.size, yaw), geo)
+        expect = np.where(outside == 0, pred.predict(patches), np.nan).reshape(X.shape)
+        assert np.allclose(tm.probability[k], expect, atol=1e-6, equal_nan=True)
+    # The one-pass model by both paths: where the lattice holds the grid points (2 cm
+    # map, stride 4, pose row and column multiples of 4, headings multiples of 90 deg),
+    # the two are the same poses and give the same values.
+    geometry = dict(GEOMETRY, pixels=65, pose_row=32, pose_col=20, ahead_m=0.88, behind_m=0.4)
+    op = predictor.load(_model_file(tmp_path / "op.pt", geometry=geometry, hm=hm))
+    a = travmap.compute(hm, op, 4, 4, method="one-pass")
+    b = travmap.compute(hm, op, 4, 4, method="patches")
+    assert a.pose_offset_max_m > 0 and b.pose_offset_max_m == 0
+    a, b = a.probability, b.probability
+    assert np.isfinite(a).sum() > 2000 and np.nanmin(a) < 0.2 and np.nanmax(a) > 0.8
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    assert np.nanmax(np.abs(a - b)) < 1e-4
+
+
+def test_run_writes_the_documented_files(tmp_path):
+    """`krocktrav travmap` on a saved heightmap: arrays, sidecar and pictures."""
+    import hashlib
+    import json
+    import subprocess
+    import sys
+
+    hm = _terrain()
+    hm.save(tmp_path / "terrain" / "bumpy.npy")
+    model = _model_file(tmp_path / "model.pt", hm=hm)
+    out = tmp_path / "travmap" / "bumpy"
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "krocktrav",
+            "travmap",
+            "--heightmap",
+            str(tmp_path / "terrain" / "bumpy.npy"),
+            "--model",
+            model,
+            "--headings",
+            "8",
+            "--stride-px",
+            "5",
+            "--threads",
+            "1",
+            "--out-dir",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    info = json.loads((out / "travmap.json").read_text())
+    every = np.load(out / "headings.npy")
+    assert every.shape == (8, 41, 33) and every.dtype == np.float32
+    assert info["shape"] == [8, 41, 33] and info["stride_px"] == 5
+    assert info["resolution_m"] == pytest.approx(5 * 0.025)
+    assert info["origin_m"] == [1.5, -2.0]
+    assert info["headings_deg"] == [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0]
+    assert info["method"] == "one-pass" and info["model"]["name"] == "onepass"
+    assert info["model"]["temperature"] == pytest.approx(1.7)
+    assert info["model"]["sha256"] == hashlib.sha256(open(model, "rb").read()).hexdigest()
+    minimum, mean = np.load(out / "min.npy"), np.load(out / "mean.npy")
+    assert np.array_equal(minimum, every.min(axis=0), equal_nan=True)
+    assert np.allclose(mean, every.mean(axis=0), equal_nan=True)
+    assert 0 < info["unknown_fraction"]["min"] < 1
+    assert info["unknown_fraction"]["min"] == pytest.approx(np.isnan(minimum).mean())
+    for f in info["files"].values():
+        assert (out / f).stat().st_size > 0
+    import cv2
+
+    picture = cv2.imread(str(out / "min.png"))
+    assert picture.shape[0] > 300 and picture.shape[1] > 600
+
+
+def test_bad_input_is_named(tmp_path):
+    """Missing or unreadable model, a model without or with another patch geometry, a map
+    smaller than one patch: each a KrockError naming the file."""
+    import json
+
+    from krocktrav.errors import KrockError
+    from krocktrav.use import travmap
+
+    hm = _terrain()
+    hm.save(tmp_path / "map.npy")
+    small = _terrain(size=(1.0, 3.0))
+    small.save(tmp_path / "small.npy")
+    model = _model_file(tmp_path / "model.pt")
+    run = lambda m, h=tmp_path / "map.npy", **kw: travmap.run(  # noqa: E731
+        str(h), str(m), str(tmp_path / "out"), 2, 10, threads=1, **kw
+    )
+    with pytest.raises(KrockError, match="nothere.pt"):
+        run(tmp_path / "nothere.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a model")
+    with pytest.raises(KrockError, match="junk.pt"):
+        run(tmp_path / "junk.pt")
+    (tmp_path / "study_geometry.json").write_text(json.dumps(dict(GEOMETRY, pixels=71)))
+    with pytest.raises(KrockError, match=r"model.pt.*study_geometry.json.*pixels"):
+        run(model, geometry_json=str(tmp_path / "study_geometry.json"))
+    with pytest.raises(KrockError, match="small.npy.*smaller than one"):
+        run(model, tmp_path / "small.npy")
+    bare = torch.load(model, weights_only=True)
+    del bare["geometry"]
+    torch.save(bare, tmp_path / "bare.pt")
+    with pytest.raises(KrockError, match="bare.pt.*geometry"):
+        run(tmp_path / "bare.pt")
+    assert not (tmp_path / "out").exists()  # nothing written before the checks pass

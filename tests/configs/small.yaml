@@ -24,3 +24,6 @@ train:
   sweep:
     - {lr: 0.001}
     - {lr: 0.003}
+travmap:  # 8 headings at 20 cm: a few seconds by the patch path
+  headings: 8
+  stride_px: 10

@@ -146,6 +146,22 @@ def _evaluation_summary(a):
     evaluate.summarise(a.evaluations, a.selected, a.study, a.out)
 
 
+def _travmap(a):
+    from krocktrav.use import travmap
+
+    travmap.run(
+        a.heightmap,
+        a.model,
+        a.out_dir,
+        a.headings,
+        a.stride_px,
+        a.geometry,
+        a.run_info,
+        a.method,
+        a.threads,
+    )
+
+
 def _check_config(a):
     from krocktrav import config
 
@@ -278,6 +294,17 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--selected", required=True)
     s.add_argument("--study", required=True)
     s.add_argument("--out", required=True, help="CSV")
+
+    s = cmd("travmap", _travmap, "oriented traversability maps of a heightmap by a model")
+    s.add_argument("--heightmap", required=True, help="terrain/<map>.npy (with its .json)")
+    s.add_argument("--model", required=True, help="a model file (model.pt)")
+    s.add_argument("--out-dir", required=True, help="folder for the arrays and pictures")
+    s.add_argument("--headings", type=int, default=32, help="number of headings (default 32)")
+    s.add_argument("--stride-px", type=int, default=5, help="grid step in map samples (5)")
+    s.add_argument("--geometry", help="patch geometry.json the model must agree with")
+    s.add_argument("--run-info", help="selected.json or metrics.json: the model's run id")
+    s.add_argument("--method", choices=["auto", "one-pass", "patches"], default="auto")
+    s.add_argument("--threads", type=int, default=2)
     return p
 
 

@@ -3,6 +3,7 @@ import os
 import re
 import shlex
 import sys
+import zipfile
 
 from snakemake.utils import min_version
 
@@ -52,6 +53,13 @@ for _role in ("train", "test"):
             f"config: key 'maps.{_role}': {config['maps'][_role]} match no map "
             f"in {config['maps_dir']}/"
         )
+# Maps that only get traversability maps: each pattern must match (a typo is an error).
+for _pattern in config["maps"]["apply"]:
+    if not kdataset.match(list(MAPS), [_pattern]):
+        raise WorkflowError(
+            f"config: key 'maps.apply': '{_pattern}' matches no map in {config['maps_dir']}/"
+        )
+APPLY = kdataset.match(list(MAPS), config["maps"]["apply"])
 CAL = config["maps"]["calibration"]
 STUDY_MAPS = ROLES["train"] + ROLES["validation"] + ROLES["test"]
 SWEEP = list(range(len(config["train"]["sweep"])))
@@ -118,3 +126,41 @@ def patch_dirs(files):
 
 # Maps whose patches train a model (the validation maps when validation_by is maps).
 TRAIN_MAPS = ROLES["train"] + ROLES["validation"]
+
+
+# Traversability maps (rules/travmap.smk): every test and apply map, by the study's
+# selected model or by a model file from elsewhere (travmap.model); a model is an input.
+TRAVMAP_MAPS = sorted(set(ROLES["test"]) | set(APPLY))
+if config["travmap"]["model"] == "selected":
+    TRAVMAP_MODEL = f"{R}/models/selected/model.pt"
+    TRAVMAP_RUN_INFO = [f"{R}/models/selected.json"]
+else:
+    TRAVMAP_MODEL = config["travmap"]["model"]
+    if not os.path.isfile(TRAVMAP_MODEL):
+        raise WorkflowError(
+            f"config: key 'travmap.model': model file {TRAVMAP_MODEL} does not exist "
+            f"(expected 'selected' or a model.pt, relative to {os.getcwd()})"
+        )
+    if not zipfile.is_zipfile(TRAVMAP_MODEL):  # torch.save writes a zip archive
+        raise WorkflowError(
+            f"config: key 'travmap.model': {TRAVMAP_MODEL} is not a model file (torch zip)"
+        )
+    # Its MLflow run id, for the record: a sweep point's metrics.json beside it, or the
+    # selected.json beside a models/selected/ folder.
+    _model_dir = os.path.dirname(os.path.abspath(TRAVMAP_MODEL))
+    TRAVMAP_RUN_INFO = [
+        f
+        for f in (os.path.join(_model_dir, "metrics.json"), _model_dir + ".json")
+        if os.path.isfile(f)
+    ][:1]
+
+
+def travmap_geometry(wildcards):
+    """The patch geometry the model must agree with: the map's own patches for a test map;
+    the training set's for an apply map and the selected model; none for an apply map and
+    a model from elsewhere (it brings its geometry)."""
+    if wildcards.map in ROLES["test"]:
+        return [f"{R}/patches/{wildcards.map}/geometry.json"]
+    if config["travmap"]["model"] == "selected":
+        return [f"{R}/dataset/geometry.json"]
+    return []

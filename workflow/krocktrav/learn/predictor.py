@@ -8,6 +8,7 @@ explanations and planning load it with `load` and never branch on the model's na
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,7 +69,7 @@ def load(path: str | Path) -> Predictor:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
         net = models.build(ckpt["model"], ckpt["pixels"]).to(memory_format=torch.channels_last)
         net.load_state_dict(ckpt["state_dict"])
-    except (RuntimeError, KeyError, OSError, EOFError) as e:
+    except (RuntimeError, KeyError, OSError, EOFError, pickle.UnpicklingError) as e:
         raise DataError(f"{path}: not a readable model file ({type(e).__name__}: {e})") from e
     geometry = dict(ckpt.get("geometry") or {"pixels": int(ckpt["pixels"])})
     return Predictor(

@@ -28,6 +28,11 @@ properties:
         default: []
         description: training-family maps held out for validation (dataset.validation_by = maps)
       test: {type: array, items: {type: string}, minItems: 1}
+      apply:
+        type: array
+        items: {type: string}
+        default: []
+        description: "maps that only get traversability maps (travmap): terrain and maps, no simulation, no ground truth; each pattern must match a map"
       calibration: {type: string, default: flat, description: the flat calibration map}
   robot:
     type: object
@@ -137,6 +142,19 @@ properties:
             lr: {type: number, exclusiveMinimum: 0}
             weight_decay: {type: number, minimum: 0}
             seed: {type: integer, minimum: 0}
+  travmap:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: oriented traversability maps of every test and apply map (docs/travmap.md)
+    properties:
+      headings: {type: integer, minimum: 1, default: 32, description: "headings 2 pi k / K, k = 0..K-1 (yaw 0 along +x, counter-clockwise)"}
+      stride_px: {type: integer, minimum: 1, default: 5, description: grid spacing in map samples (5 = 10 cm at 2 cm/px)}
+      model:
+        type: string
+        minLength: 1
+        default: selected
+        description: "'selected' (this study's selected model, models/selected/model.pt) or a model file (model.pt) of another study, relative to the working directory"
   mlflow:
     type: object
     additionalProperties: false

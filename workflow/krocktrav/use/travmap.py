@@ -1,0 +1,380 @@
+"""Oriented traversability maps: the model's calibrated probability over (x, y, heading).
+
+The map is sampled on a grid of every `stride_px`-th map sample (origin: the map's
+sample (0, 0)) at K headings 2 pi k / K (yaw 0 along +x, counter-clockwise). A value is
+the probability the model gives the patch of one real pose; a pose whose patch leaves the
+map or touches no-data is unknown (NaN), never a confident value.
+
+Two ways to get the values (docs/travmap.md):
+
+- one pass (models with `dense_logits`, e.g. `onepass`): per heading the map is rotated
+  once into a canvas whose rows and columns are the patch's, and the network runs over the
+  canvas; the logit at lattice point (i, j) is the patch whose top-left canvas pixel is
+  (stride i, stride j). Each grid point takes the lattice pose nearest to it (at most
+  stride * resolution / sqrt(2) away, within the grid cell), so every value is exact for
+  a pose that is there: equal to cutting and classifying that pose's patch.
+- patches (every other model): the patch of every grid pose is cut (`data.patches.cut`)
+  and classified in blocks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from krocktrav.data.patches import PatchGeometry, affine, cut
+from krocktrav.errors import DataError
+from krocktrav.io import read_json, write_json, write_npy
+from krocktrav.world.heightmap import Heightmap
+
+log = logging.getLogger(__name__)
+
+# Poses classified per block on the patch path: about 100 MB of float32 patches at 78 px.
+_PATCH_BLOCK = 4096
+# Canvas pixels per band on the one-pass path: bounds the network's memory (~0.3 GB).
+_BAND_PIXELS = 1 << 22
+# A patch pixel is inside the map when its map coordinate is in [0, n - 1] up to this
+# (the same tolerance as data.patches).
+_EDGE_EPS_PX = 1e-6
+
+
+@dataclass
+class TravMap:
+    probability: np.ndarray  # (K, ny, nx) float32, NaN = unknown
+    headings_rad: np.ndarray  # (K,)
+    stride_px: int
+    resolution_m: float  # grid spacing: stride_px x the map's resolution
+    origin_m: tuple[float, float]  # world (x, y) of grid point (0, 0)
+    method: str  # "one-pass" or "patches"
+    pose_offset_max_m: float  # how far an evaluated pose may lie from its grid point
+    seconds: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    @property
+    def minimum(self) -> np.ndarray:
+        """Minimum over headings; unknown where any heading is (a missing heading could be
+        the worst one)."""
+        return self.probability.min(axis=0)
+
+    @property
+    def mean(self) -> np.ndarray:
+        return self.probability.mean(axis=0)
+
+
+def headings(k: int) -> np.ndarray:
+    return 2 * np.pi * np.arange(k) / k
+
+
+def geometry_of(predictor, source: str = "model") -> PatchGeometry:
+    """The model's patch geometry; a model file without one cannot be applied to a map."""
+    g = predictor.geometry
+    missing = [k for k in ("pixels", "resolution_m", "behind_m", "ahead_m") if k not in g]
+    if missing:
+        raise DataError(f"{source}: the model file has no patch geometry {missing} (retrain it)")
+    return PatchGeometry(
+        float(g["resolution_m"]), float(g["behind_m"]), float(g["ahead_m"]), int(g["pixels"])
+    )
+
+
+def grid_xy(hm: Heightmap, stride_px: int) -> tuple[np.ndarray, np.ndarray]:
+    """World x of the grid's columns and y of its rows: every stride_px-th map sample."""
+    ny, nx = hm.shape
+    return (
+        hm.origin[0] + np.arange(0, nx, stride_px) * hm.resolution,
+        hm.origin[1] + np.arange(0, ny, stride_px) * hm.resolution,
+    )
+
+
+def check_fits(hm: Heightmap, geo: PatchGeometry, source: str) -> None:
+    """Refuse a map on which no pose at any heading has its whole patch (all unknown)."""
+    side = (geo.pixels - 1) * geo.resolution_m
+    sx, sy = hm.size_m
+    if min(sx, sy) < side:
+        raise DataError(
+            f"{source}: the map is {sx:g} x {sy:g} m, smaller than one {side:g} m patch of "
+            f"the model ({geo.pixels} px at {geo.resolution_m} m): every pose would be unknown"
+        )
+
+
+def _inside(hm: Heightmap, m: np.ndarray, p: int) -> np.ndarray:
+    """Whether each patch (affine matrices m) lies wholly on the map: its four corners do."""
+    ny, nx = hm.shape
+    corners = np.array([[0, 0, 1], [p - 1, 0, 1], [0, p - 1, 1], [p - 1, p - 1, 1]], float)
+    cc = m @ corners.T  # (n, 2, 4): col and row of the corners
+    hi = np.array([nx - 1, ny - 1])[None, :, None] + _EDGE_EPS_PX
+    return ((cc >= -_EDGE_EPS_PX) & (cc <= hi)).all(axis=(1, 2))
+
+
+def known(
+    hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: float, geo: PatchGeometry
+) -> np.ndarray:
+    """Poses whose whole patch is on the map and touches no no-data cell."""
+    x, y = np.ravel(x), np.ravel(y)
+    m = affine(hm, x, y, np.full(len(x), yaw), geo)
+    ok = _inside(hm, m, geo.pixels)
+    nodata = getattr(hm, "nodata", None)
+    if nodata is not None and nodata.any():
+        from krocktrav.data.patches import touches_nodata
+
+        ok[ok] = ~touches_nodata(hm, x[ok], y[ok], np.full(int(ok.sum()), yaw), geo)
+    return ok
+
+
+# --------------------------------------------------------------------------- one pass
+
+
+def _frame(yaw: float, geo: PatchGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors (world) of the canvas columns (ahead) and rows (to the right)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c, s]), np.array([s, -c])
+
+
+def lattice_poses(
+    hm: Heightmap, geo: PatchGeometry, yaw: float, stride_px: int, step: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For each grid point, the nearest pose of the heading's lattice: x, y (world) and the
+    lattice indices i (canvas rows / step), j (canvas columns / step), each (ny, nx).
+
+    Canvas pixel (R, C) is the world point origin + C res u + R res v (u ahead, v right);
+    lattice pose (i, j) is the pose of the patch whose top-left pixel is (step i, step j),
+    i.e. canvas pixel (step i + pose_row, step j + pose_col)."""
+    gx, gy = grid_xy(hm, stride_px)
+    X, Y = np.meshgrid(gx - hm.origin[0], gy - hm.origin[1])
+    u, v = _frame(yaw, geo)
+    res, pr, pc = geo.resolution_m, geo.pose_row, geo.pose_col
+    j = np.rint(((X * u[0] + Y * u[1]) / res - pc) / step).astype(np.int64)
+    i = np.rint(((X * v[0] + Y * v[1]) / res - pr) / step).astype(np.int64)
+    C, R = step * j + pc, step * i + pr
+    x = hm.origin[0] + res * (C * u[0] + R * v[0])
+    y = hm.origin[1] + res * (C * u[1] + R * v[1])
+    return x, y, i, j
+
+
+def _canvas(
+    heights, hm: Heightmap, geo: PatchGeometry, yaw: float, r0: int, c0: int, h: int, w: int
+):
+    """Canvas pixels [r0, r0 + h) x [c0, c0 + w): the map bilinearly sampled (torch
+    grid_sample, clamped at the edge like Heightmap.height_at), shape (1, 1, h, w)."""
+    import torch
+
+    ny, nx = hm.shape
+    u, v = _frame(yaw, geo)
+    k = geo.resolution_m / hm.resolution
+    # map pixel col = k (C u_x + R v_x), row = k (C u_y + R v_y); as torch's normalised
+    # coordinates over an output of size (h, w) with align_corners=True.
+    theta = np.zeros((2, 3))
+    for a, n in ((0, nx), (1, ny)):
+        sc = 2.0 / (n - 1)
+        ca, ra = k * u[a], k * v[a]
+        theta[a] = [
+            sc * ca * (w - 1) / 2,
+            sc * ra * (h - 1) / 2,
+            sc * (ca * (c0 + (w - 1) / 2) + ra * (r0 + (h - 1) / 2)) - 1,
+        ]
+    grid = torch.nn.functional.affine_grid(
+        torch.as_tensor(theta, dtype=torch.float32)[None], [1, 1, h, w], align_corners=True
+    )
+    return torch.nn.functional.grid_sample(
+        heights, grid, mode="bilinear", padding_mode="border", align_corners=True
+    )
+
+
+def _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok) -> np.ndarray:
+    """Logits of the lattice poses (i, j)[ok], the network run over canvas bands."""
+    import torch
+
+    step, p = net.stride, geo.pixels
+    out = np.full(i.shape, np.nan, np.float32)
+    ii, jj = i[ok], j[ok]
+    if len(ii) == 0:
+        return out
+    ia, ib = int(ii.min()), int(ii.max()) + 1
+    width = (int(jj.max()) - int(jj.min())) * step + p
+    rows = max(1, (_BAND_PIXELS // width - p) // step + 1)  # lattice rows per band
+    vals = np.empty(len(ii), np.float32)
+    for b0 in range(ia, ib, rows):
+        b1 = min(ib, b0 + rows)
+        sel = (ii >= b0) & (ii < b1)
+        if not sel.any():
+            continue
+        j0, j1 = int(jj[sel].min()), int(jj[sel].max()) + 1
+        canvas = _canvas(
+            heights,
+            hm,
+            geo,
+            yaw,
+            b0 * step,
+            j0 * step,
+            (b1 - b0 - 1) * step + p,
+            (j1 - j0 - 1) * step + p,
+        )
+        with torch.no_grad():
+            logits = net.dense_logits(canvas.contiguous(memory_format=torch.channels_last))
+        vals[sel] = logits.numpy()[ii[sel] - b0, jj[sel] - j0]
+    out[ok] = vals
+    return out
+
+
+# --------------------------------------------------------------------------- patches
+
+
+def classify_poses(hm, predictor, geo, x, y, yaw, batch: int = _PATCH_BLOCK) -> np.ndarray:
+    """Calibrated probabilities of the patches of poses (x, y, yaw), cut in blocks."""
+    out = np.empty(len(x), np.float32)
+    for b in range(0, len(x), batch):
+        e = min(len(x), b + batch)
+        patches, _ = cut(hm, x[b:e], y[b:e], np.full(e - b, yaw), geo)
+        out[b:e] = predictor.predict(patches)
+    return out
+
+
+# --------------------------------------------------------------------------- both
+
+
+def compute(
+    hm: Heightmap, predictor, n_headings: int, stride_px: int, method: str = "auto"
+) -> TravMap:
+    """The oriented map of `hm` by `predictor` (learn.predictor.Predictor).
+
+    `method` "auto" runs one pass when the network has `dense_logits`, else patches."""
+    import torch
+
+    geo = geometry_of(predictor)
+    dense = hasattr(predictor.net, "dense_logits")
+    if method == "auto":
+        method = "one-pass" if dense else "patches"
+    if method == "one-pass" and not dense:
+        raise DataError(f"model '{predictor.name}' has no one-pass evaluation (dense_logits)")
+    gx, gy = grid_xy(hm, stride_px)
+    yaws = headings(n_headings)
+    prob = np.full((n_headings, len(gy), len(gx)), np.nan, np.float32)
+    t0 = time.perf_counter()
+    if method == "one-pass":
+        net = predictor.net.eval()
+        # Heights relative to their mean: small float32 values (the first layer ignores
+        # any constant, so this changes nothing but rounding).
+        h = hm.heights.astype(np.float64)
+        heights = torch.as_tensor((h - h.mean()).astype(np.float32))[None, None]
+        step = net.stride
+        for k, yaw in enumerate(yaws):
+            x, y, i, j = lattice_poses(hm, geo, yaw, stride_px, step)
+            ok = known(hm, x, y, yaw, geo).reshape(x.shape)
+            logits = _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok)
+            prob[k] = 1.0 / (1.0 + np.exp(-logits / predictor.temperature))
+        offset = step * geo.resolution_m / math.sqrt(2)
+    else:
+        X, Y = np.meshgrid(gx, gy)
+        for k, yaw in enumerate(yaws):
+            ok = known(hm, X, Y, yaw, geo).reshape(X.shape)
+            prob[k][ok] = classify_poses(hm, predictor, geo, X[ok], Y[ok], yaw)
+        offset = 0.0
+    seconds = time.perf_counter() - t0
+    log.info("%s: %d headings x %s grid in %.2f s", method, n_headings, prob.shape[1:], seconds)
+    return TravMap(
+        prob, yaws, stride_px, stride_px * hm.resolution, hm.origin, method, offset, seconds
+    )
+
+
+def sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+FILES = {
+    "headings": "headings.npy",
+    "min": "min.npy",
+    "mean": "mean.npy",
+    "min_png": "min.png",
+    "headings_png": "headings.png",
+    "view3d_png": "view3d.png",
+}
+
+
+def run(
+    heightmap_path: str,
+    model_path: str,
+    out_dir: str,
+    n_headings: int = 32,
+    stride_px: int = 5,
+    geometry_json: str | None = None,
+    run_info_json: str | None = None,
+    method: str = "auto",
+    threads: int = 2,
+) -> dict:
+    """Write the oriented map of one heightmap by one model file into `out_dir`
+    (docs/formats.md): the arrays, travmap.json and the pictures.
+
+    `geometry_json` (a patches/<map>/geometry.json or dataset/geometry.json) is the patch
+    geometry the study cut for this map; a model of another geometry (patch resolution or
+    calibration) is refused. `run_info_json` (selected.json or a point's metrics.json)
+    gives the model's MLflow run id for the record."""
+    import torch
+
+    from krocktrav.learn import predictor
+    from krocktrav.use import travmap_figures
+
+    torch.set_num_threads(threads)
+    pred = predictor.load(model_path)
+    geo = geometry_of(pred, model_path)
+    if geometry_json is not None:
+        try:
+            pred.check_geometry(read_json(geometry_json), geometry_json)
+        except DataError as e:
+            raise DataError(f"{model_path}: {e}") from e
+    hm = Heightmap.load(heightmap_path)
+    check_fits(hm, geo, heightmap_path)
+    tm = compute(hm, pred, n_headings, stride_px, method)
+    out = Path(out_dir)
+    write_npy(out / FILES["headings"], tm.probability)
+    write_npy(out / FILES["min"], tm.minimum)
+    write_npy(out / FILES["mean"], tm.mean)
+    run_info = read_json(run_info_json) if run_info_json else {}
+    name = Path(heightmap_path).stem
+    nodata = getattr(hm, "nodata", None)
+    info = {
+        "map": name,
+        "value": "calibrated probability that the robot advances more than the model's "
+        "threshold over its window from this pose; NaN = unknown (patch off the map or "
+        "touching no-data)",
+        "shape": list(tm.probability.shape),
+        "headings_rad": tm.headings_rad.tolist(),
+        "headings_deg": np.degrees(tm.headings_rad).tolist(),
+        "stride_px": stride_px,
+        "resolution_m": tm.resolution_m,
+        "origin_m": list(tm.origin_m),
+        "heightmap": {
+            "shape": list(hm.shape),
+            "resolution_m": hm.resolution,
+            "origin_m": list(hm.origin),
+            "nodata_cells": int(nodata.sum()) if nodata is not None else 0,
+        },
+        "method": tm.method,
+        "pose_offset_max_m": tm.pose_offset_max_m,
+        "unknown_fraction": {
+            "headings": float(np.isnan(tm.probability).mean()),
+            "min": float(np.isnan(tm.minimum).mean()),
+        },
+        "model": {
+            "file": str(model_path),
+            "sha256": sha256(model_path),
+            "name": pred.name,
+            "temperature": pred.temperature,
+            "run_id": run_info.get("run_id"),
+            "geometry": pred.geometry,
+        },
+        "seconds": tm.seconds,
+        "files": FILES,
+    }
+    travmap_figures.draw_all(hm, tm, name, out, FILES)
+    write_json(out / "travmap.json", info)
+    log.info("travmap %s: %s, unknown %s", name, tm.method, info["unknown_fraction"])
+    return info

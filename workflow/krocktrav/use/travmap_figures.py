@@ -1,0 +1,172 @@
+"""Pictures of an oriented traversability map: the minimum over headings beside the
+hillshade, a small multiple of 8 headings, and one 3-D view. Unknown is one colour
+(UNKNOWN) that the probability colour map never takes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from krocktrav.io import atomic_path
+from krocktrav.world.heightmap import Heightmap
+from krocktrav.world.preview import hillshade
+
+CMAP = "RdYlGn"  # 0 red (not traversable) .. 1 green (traversable)
+UNKNOWN = (0.27, 0.35, 0.85, 1.0)  # blue: outside the colour map
+_LABEL = "P(traversable)"
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path, dpi: int = 110) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    _plt().close(fig)
+
+
+def _cmap():
+    import matplotlib
+
+    cmap = matplotlib.colormaps[CMAP].copy()
+    cmap.set_bad(UNKNOWN)
+    return cmap
+
+
+def _extents(hm: Heightmap, tm) -> tuple[tuple, tuple]:
+    """imshow extents (x0, x1, y0, y1) of the map's samples and of the grid's cells."""
+    xmin, xmax, ymin, ymax = hm.bounds
+    half = hm.resolution / 2
+    ny, nx = tm.probability.shape[1:]
+    g, gh = tm.resolution_m, tm.resolution_m / 2
+    ox, oy = tm.origin_m
+    return (
+        (xmin - half, xmax + half, ymin - half, ymax + half),
+        (ox - gh, ox + (nx - 1) * g + gh, oy - gh, oy + (ny - 1) * g + gh),
+    )
+
+
+def _shade(hm: Heightmap, ax, ext) -> None:
+    ax.imshow(hillshade(hm), cmap="gray", extent=ext, origin="upper", vmin=0, vmax=255)
+    nodata = getattr(hm, "nodata", None)
+    if nodata is not None and nodata.any():
+        rgba = np.zeros((*nodata.shape, 4))
+        rgba[nodata] = UNKNOWN
+        ax.imshow(rgba, extent=ext, origin="lower", interpolation="nearest")
+
+
+def _overlay(ax, values, ext, alpha=0.75):
+    return ax.imshow(
+        np.ma.masked_invalid(values),
+        cmap=_cmap(),
+        vmin=0,
+        vmax=1,
+        extent=ext,
+        origin="lower",
+        alpha=alpha,
+        interpolation="nearest",
+    )
+
+
+def _unknown_patch():
+    from matplotlib.patches import Patch
+
+    return Patch(color=UNKNOWN, label="unknown (patch off the map or on no-data)")
+
+
+def draw_minimum(hm: Heightmap, tm, name: str, path: Path) -> None:
+    """Hillshade | minimum over headings on the hillshade, with a colour bar."""
+    plt = _plt()
+    ext_map, ext_grid = _extents(hm, tm)
+    sx, sy = hm.size_m
+    w = 4.2 * sx / max(sx, sy)
+    fig, axes = plt.subplots(1, 2, figsize=(2 * w + 1.6, 4.6), layout="constrained")
+    _shade(hm, axes[0], ext_map)
+    axes[0].set_title(f"{name}: hillshade", fontsize=9)
+    _shade(hm, axes[1], ext_map)
+    im = _overlay(axes[1], tm.minimum, ext_grid)
+    k = len(tm.headings_rad)
+    axes[1].set_title(f"minimum over {k} headings ({tm.method})", fontsize=9)
+    for ax in axes:
+        ax.set_xlabel("x (m)")
+    axes[0].set_ylabel("y (m)")
+    fig.colorbar(im, ax=axes[1], shrink=0.8, label=_LABEL)
+    fig.legend(handles=[_unknown_patch()], loc="lower center", fontsize=7, frameon=False)
+    _save(fig, path)
+
+
+def draw_headings(hm: Heightmap, tm, name: str, path: Path) -> None:
+    """8 headings (or all if fewer), each on the hillshade, an arrow showing the heading."""
+    plt = _plt()
+    k = len(tm.headings_rad)
+    picks = sorted({round(i * k / 8) % k for i in range(min(8, k))})
+    cols = min(4, len(picks))
+    rows = -(-len(picks) // cols)
+    ext_map, ext_grid = _extents(hm, tm)
+    sx, sy = hm.size_m
+    w = 2.6 * sx / max(sx, sy)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(cols * w + 1.2, rows * 2.6 + 0.6), squeeze=False, layout="constrained"
+    )
+    for ax in axes.flat[len(picks) :]:
+        ax.axis("off")
+    xc, yc = hm.centre
+    for ax, h in zip(axes.flat, picks, strict=False):
+        _shade(hm, ax, ext_map)
+        im = _overlay(ax, tm.probability[h], ext_grid)
+        yaw = tm.headings_rad[h]
+        L = 0.2 * min(sx, sy)
+        ax.annotate(
+            "",
+            xy=(xc + L * np.cos(yaw), yc + L * np.sin(yaw)),
+            xytext=(xc, yc),
+            arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5},
+        )
+        ax.set_title(f"heading {np.degrees(yaw):.0f} deg", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.colorbar(im, ax=axes, shrink=0.7, label=_LABEL)
+    fig.suptitle(f"{name}: traversability by heading (arrow)", fontsize=9)
+    _save(fig, path)
+
+
+def draw_view3d(hm: Heightmap, tm, name: str, path: Path, max_side: int = 160) -> None:
+    """The terrain as a 3-D surface coloured by the minimum over headings."""
+    plt = _plt()
+    s = tm.stride_px
+    z = hm.heights[::s, ::s]
+    vals = tm.minimum
+    ny, nx = vals.shape
+    z = z[:ny, :nx]
+    k = max(1, -(-max(ny, nx) // max_side))
+    z, vals = z[::k, ::k], vals[::k, ::k]
+    x = tm.origin_m[0] + np.arange(0, nx, k) * tm.resolution_m
+    y = tm.origin_m[1] + np.arange(0, ny, k) * tm.resolution_m
+    X, Y = np.meshgrid(x, y)
+    colours = _cmap()(np.ma.masked_invalid(vals))
+    fig = plt.figure(figsize=(6.4, 5.0))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot_surface(X, Y, z, facecolors=colours, rstride=1, cstride=1, linewidth=0, shade=False)
+    sx, sy = hm.size_m
+    relief = float(np.ptp(z)) or 1.0
+    exaggeration = max(1.0, 0.25 * max(sx, sy) / relief)
+    ax.set_box_aspect((sx, sy, relief * exaggeration))
+    ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+    ax.set_title(
+        f"{name}: minimum over headings, heights x{exaggeration:.1f} (blue: unknown)", fontsize=9
+    )
+    ax.view_init(elev=35, azim=-60)
+    _save(fig, path)
+
+
+def draw_all(hm: Heightmap, tm, name: str, out: Path, files: dict) -> None:
+    draw_minimum(hm, tm, name, out / files["min_png"])
+    draw_headings(hm, tm, name, out / files["headings_png"])
+    draw_view3d(hm, tm, name, out / files["view3d_png"])
