@@ -3,6 +3,9 @@ classifying patches one by one, the patch path, unknown pixels and bad input."""
 
 from __future__ import annotations
 
+import json
+import re
+
 import numpy as np
 import pytest
 import torch
@@ -296,3 +299,125 @@ def test_bad_input_is_named(tmp_path):
     with pytest.raises(KrockError, match="bare.pt.*geometry"):
         run(tmp_path / "bare.pt")
     assert not (tmp_path / "out").exists()  # nothing written before the checks pass
+
+
+# --------------------------------------------------------------------------- workflow
+
+SMALL = "tests/configs/small.yaml"
+
+
+def _plan(out: str) -> tuple[dict[str, int], list[tuple[str, str]]]:
+    """`snakemake -n` output -> jobs by rule, and (rule, wildcards) of every job."""
+    table = out.split("Job stats:")[1].split("total")[0]
+    counts = {m[1]: int(m[2]) for m in re.finditer(r"^(\w+)\s+(\d+)\s*$", table, re.M)}
+    jobs, rule = [], None
+    for line in out.splitlines():
+        if m := re.match(r"^\s*(?:local)?rule (\w+):", line):
+            rule = m[1]
+        elif m := re.match(r"^\s*wildcards: (.*)$", line):
+            jobs.append((rule, m[1]))
+    return counts, jobs
+
+
+def _config(work, **maps) -> str:
+    import yaml
+
+    cfg = yaml.safe_load((work / SMALL).read_text())
+    for key, value in maps.items():
+        section, _, name = key.partition("__")
+        cfg.setdefault(section, {})[name] = value
+    (work / "changed.yaml").write_text(yaml.safe_dump(cfg))
+    return "changed.yaml"
+
+
+@pytest.fixture
+def finished_copy(small_study, tmp_path):
+    import shutil
+
+    dest = tmp_path / "copy"
+    shutil.copytree(small_study, dest, symlinks=True)
+    return dest
+
+
+def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy):
+    """A model is an input, a map is a target: a new test map plans its own terrain,
+    simulation, logs, advancement, patches, test set, evaluation and maps; a new apply map
+    its terrain and maps only; nothing upstream of the model, no other map's jobs."""
+    from conftest import snakemake
+
+    work = finished_copy
+    test = yaml_list(work, "maps", "test") + ["small_rocks"]
+    cfg = _config(work, maps__test=test, maps__apply=["small_apply"])
+    res = snakemake(work, "-n", "--cores", "2", "--configfile", cfg)
+    assert res.returncode == 0, res.stderr[-3000:]
+    counts, jobs = _plan(res.stdout + res.stderr)
+    seeds = 2  # simulation.seeds of the small config
+    assert counts == {
+        "terrain": 2,
+        "simulate": seeds,
+        "poses": seeds,
+        "advancement": seeds,
+        "trajectories": 1,
+        "patches": 1,
+        "test_set": 1,
+        "evaluate": 1,
+        "travmap": 2,
+        # Leaves that gather every test map (none is upstream of the model).
+        "contact_sheet": 1,
+        "drops_summary": 1,
+        "dataset_card": 1,
+        "evaluation_summary": 1,
+        "all": 1,
+    }, counts
+    per_map = [(r, w) for r, w in jobs if w.startswith("map=")]
+    assert len(per_map) == sum(counts[r] for r in counts if r not in AGGREGATES)
+    assert all(w.split(",")[0] in ("map=small_rocks", "map=small_apply") for _, w in per_map)
+    assert {r for r, w in per_map if w.startswith("map=small_apply")} == {"terrain", "travmap"}
+
+    # The apply map's maps really need no simulation: only its two jobs run.
+    res = snakemake(
+        work, "results/small/travmap/small_apply/min.png", "--cores", "2", "--configfile", cfg
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    ran, _ = _plan(res.stdout + res.stderr)
+    assert ran == {"terrain": 1, "travmap": 1}, ran
+    info = json.loads((work / "results/small/travmap/small_apply/travmap.json").read_text())
+    assert info["map"] == "small_apply" and info["model"]["run_id"]
+
+    # A model from elsewhere (here a sweep point's file, as from another study): only the
+    # maps rerun, of the test map and the apply map.
+    cfg = _config(
+        work, maps__apply=["small_apply"], travmap__model="results/small/models/p0/model.pt"
+    )
+    res = snakemake(work, "-n", "--cores", "2", "--configfile", cfg)
+    assert res.returncode == 0, res.stderr[-3000:]
+    counts, jobs = _plan(res.stdout + res.stderr)
+    assert counts == {"travmap": 2, "all": 1}, counts
+
+
+AGGREGATES = ("contact_sheet", "drops_summary", "dataset_card", "evaluation_summary", "all")
+
+
+def yaml_list(work, section, key):
+    import yaml
+
+    return yaml.safe_load((work / SMALL).read_text())[section][key]
+
+
+def test_bad_map_names_and_models_stop_before_any_job(tmp_path):
+    """An apply pattern that matches nothing, a missing or non-model file as travmap.model,
+    an unknown map as a target: Snakemake stops at parse or plan time, naming it."""
+    from conftest import copy_project, snakemake
+
+    work = copy_project(tmp_path)
+    cases = [
+        ({"maps__apply": ["small_nosuch*"]}, [], "maps.apply.*small_nosuch"),
+        ({"travmap__model": "other/model.pt"}, [], "travmap.model.*other/model.pt"),
+        ({"travmap__model": SMALL}, [], "travmap.model.*not a model file"),
+        ({}, ["results/small/travmap/atlantis/min.png"], "map 'atlantis' is not defined"),
+    ]
+    for change, targets, message in cases:
+        cfg = _config(work, **change)
+        res = snakemake(work, *targets, "-n", "--cores", "2", "--configfile", cfg)
+        assert res.returncode != 0
+        assert re.search(message, res.stdout + res.stderr), res.stderr[-2000:]

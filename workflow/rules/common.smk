@@ -54,10 +54,10 @@ for _role in ("train", "test"):
             f"in {config['maps_dir']}/"
         )
 # Maps that only get traversability maps: each pattern must match (a typo is an error).
-for _pattern in config["maps"]["apply"]:
-    if not kdataset.match(list(MAPS), [_pattern]):
+for _glob in config["maps"]["apply"]:
+    if not kdataset.match(list(MAPS), [_glob]):
         raise WorkflowError(
-            f"config: key 'maps.apply': '{_pattern}' matches no map in {config['maps_dir']}/"
+            f"config: key 'maps.apply': '{_glob}' matches no map in {config['maps_dir']}/"
         )
 APPLY = kdataset.match(list(MAPS), config["maps"]["apply"])
 CAL = config["maps"]["calibration"]
@@ -147,10 +147,12 @@ else:
         )
     # Its MLflow run id, for the record: a sweep point's metrics.json beside it, or the
     # selected.json beside a models/selected/ folder.
-    _model_dir = os.path.dirname(os.path.abspath(TRAVMAP_MODEL))
     TRAVMAP_RUN_INFO = [
         f
-        for f in (os.path.join(_model_dir, "metrics.json"), _model_dir + ".json")
+        for f in (
+            os.path.join(os.path.dirname(os.path.abspath(TRAVMAP_MODEL)), "metrics.json"),
+            os.path.dirname(os.path.abspath(TRAVMAP_MODEL)) + ".json",
+        )
         if os.path.isfile(f)
     ][:1]
 
