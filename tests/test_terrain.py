@@ -302,10 +302,10 @@ def test_bad_imports_name_file_and_field(tmp_path):
 
     fails("params.file", file="missing.npy", file_resolution_m=0.05)
     fails("params.file", file="dem.xyz", file_resolution_m=0.05)
-    nan = np.zeros((10, 10), np.float32)
-    nan[3, 4] = np.nan
-    np.save(tmp_path / "nan.npy", nan)
-    fails("params.file", file="nan.npy", file_resolution_m=0.05)
+    inf = np.zeros((10, 10), np.float32)
+    inf[3, 4] = np.inf  # NaN is no-data (test_nodata.py); infinite is corrupt
+    np.save(tmp_path / "inf.npy", inf)
+    fails("params.file", file="inf.npy", file_resolution_m=0.05)
     np.save(tmp_path / "ok.npy", np.zeros((10, 10), np.float32))
     fails("params.file_resolution_m", file="ok.npy")  # a bare .npy states no resolution
     Heightmap(np.zeros((10, 10)), 0.1).save(tmp_path / "hm.npy")

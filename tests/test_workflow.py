@@ -107,7 +107,8 @@ def test_completed_study_plans_nothing(rerun_copy):
 
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"train": {"epochs": 3}})
-    assert set(planned) == {"train", "select", "evaluate", "evaluation_summary", "all"}, planned
+    downstream = {"select", "evaluate", "evaluation_summary", "travmap", "all"}  # of the model
+    assert set(planned) == {"train"} | downstream, planned
     assert planned["train"] == 2
 
 

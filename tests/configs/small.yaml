@@ -6,6 +6,7 @@ maps:
   train: [small_bumps, small_steps]
   validation: []
   test: [small_test]
+  apply: [small_dem]  # a PNG scan with no-data: maps only
   calibration: small_flat
 simulation:
   seeds: [0, 1]

@@ -3,6 +3,7 @@ rule patches:
         code=code("patches"),
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
+        nodata=f"{R}/terrain/{{map}}.nodata.npy",  # patches touching it are flagged
         advancement=lambda w: expand(
             f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
         ),

@@ -3,6 +3,7 @@ rule simulate:
         code=code("simulate"),
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
+        nodata=f"{R}/terrain/{{map}}.nodata.npy",  # spawns avoid no-data
         urdf=URDF,
     output:
         f"{R}/sim/{{map}}/seed{{seed}}.mcap",

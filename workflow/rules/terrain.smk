@@ -7,6 +7,8 @@ rule terrain:
     output:
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
+        # The no-data mask of an imported DEM (all False for a procedural map).
+        nodata=f"{R}/terrain/{{map}}.nodata.npy",
         preview=f"{R}/terrain/{{map}}.png",
     log:
         f"{R}/logs/terrain/{{map}}.log",

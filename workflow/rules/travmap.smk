@@ -9,6 +9,7 @@ def travmap_map(wildcards):
     return {
         "heights": f"{R}/terrain/{wildcards.map}.npy",
         "meta": f"{R}/terrain/{wildcards.map}.json",
+        "nodata": f"{R}/terrain/{wildcards.map}.nodata.npy",  # unknown on the maps
     }
 
 

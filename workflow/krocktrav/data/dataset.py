@@ -80,7 +80,13 @@ def _read_map(d: Path) -> tuple[pd.DataFrame, dict]:
     if len(s) and (s["map"].astype(str) != d.name).any():
         raise DataError(f"{d}: samples.parquet holds samples of another map than '{d.name}'")
     # A split row points at patch `index` of its map's patches.npy; no paths are stored.
-    return s.assign(index=np.arange(len(s))), geo
+    s = s.assign(index=np.arange(len(s)))
+    # Patches that draw on no-data show invented heights: no split holds them (counted).
+    if "touches_nodata" in s:
+        on_nodata = s["touches_nodata"].to_numpy()
+        skipped = {**geo.get("skipped", {}), "touching_nodata": int(on_nodata.sum())}
+        s, geo = s[~on_nodata].reset_index(drop=True), {**geo, "skipped": skipped}
+    return s, geo
 
 
 def _check_geometry(geos: dict[str, dict]) -> dict:

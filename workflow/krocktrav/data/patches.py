@@ -283,7 +283,7 @@ def run(
     from krocktrav.data.calibration import load_calibration
 
     pcfg = cfg["patches"]
-    hm = Heightmap.load(heightmap_path)
+    hm = Heightmap.load(heightmap_path, nodata=True)
     cal = load_calibration(calibration_path)
     if robot_geometry is None:
         from krocktrav.sim.robot import body_geometry
@@ -322,6 +322,7 @@ def run(
     samples = df[["map", "seed", "episode", "t", "x", "y", "yaw", "advancement"]].copy()
     samples["label"] = (samples["advancement"] > thr).astype(np.int8)
     samples["outside_fraction"] = outside
+    samples["touches_nodata"] = touches_nodata(hm, df["x"], df["y"], df["yaw"], geo)
     out = Path(out_dir)
     write_npy(out / "patches.npy", patches)
     write_parquet(out / "samples.parquet", samples)
@@ -352,6 +353,40 @@ def run(
         file=sys.stderr,
     )
     return info
+
+
+def touches_nodata(hm: Heightmap, x, y, yaw, geo: PatchGeometry) -> np.ndarray:
+    """Whether each pose's patch draws on a no-data cell of the map (hm.nodata): a patch
+    pixel whose bilinear support holds one. A coordinate within _EDGE_EPS_PX of a sample
+    counts both cells beside it, so rounding cannot flip the answer between callers.
+    Float64 coordinates (affine); only poses within reach of no-data are looked at."""
+    x, y, yaw = (np.asarray(v, dtype=np.float64).reshape(-1) for v in (x, y, yaw))
+    out = np.zeros(len(x), bool)
+    if hm.nodata is None or not hm.nodata.any() or len(x) == 0:
+        return out
+    ny, nx = hm.shape
+    m = np.pad(hm.nodata, ((0, 1), (0, 1)), mode="edge")
+    support = m[:-1, :-1] | m[1:, :-1] | m[:-1, 1:] | m[1:, 1:]  # cells (r..r+1, c..c+1)
+    far = cv2.distanceTransform((~hm.nodata).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    # Farthest patch pixel from the pose, in map pixels, with rounding to spare.
+    reach = np.hypot(max(geo.behind_m, geo.ahead_m), geo.half_width_m) / hm.resolution + 3
+    c, r = hm.to_pixel(x, y)
+    near = far[
+        np.clip(np.rint(r), 0, ny - 1).astype(int), np.clip(np.rint(c), 0, nx - 1).astype(int)
+    ]
+    cand = np.flatnonzero(near <= reach)
+    p, e = geo.pixels, _EDGE_EPS_PX
+    cc, rr = (g.ravel().astype(np.float64) for g in np.meshgrid(np.arange(p), np.arange(p)))
+    for b in range(0, len(cand), 256):
+        i = cand[b : b + 256]
+        a = affine(hm, x[i], y[i], yaw[i], geo)
+        col = a[:, 0, 0, None] * cc + a[:, 0, 1, None] * rr + a[:, 0, 2, None]
+        row = a[:, 1, 0, None] * cc + a[:, 1, 1, None] * rr + a[:, 1, 2, None]
+        c0, c1 = (np.clip(np.floor(col + d), 0, nx - 1).astype(np.int64) for d in (-e, e))
+        r0, r1 = (np.clip(np.floor(row + d), 0, ny - 1).astype(np.int64) for d in (-e, e))
+        hit = support[r0, c0] | support[r0, c1] | support[r1, c0] | support[r1, c1]
+        out[i] = hit.any(axis=1)
+    return out
 
 
 def load(patch_dir: str | os.PathLike, mmap: bool = True) -> tuple[np.ndarray, pd.DataFrame]:

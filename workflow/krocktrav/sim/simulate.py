@@ -62,21 +62,26 @@ def spawn_poses(
             f"map {hm.meta.get('spec', '')} of {hm.size_m} m is too small for an "
             f"edge margin of {margin_m} m"
         )
-    if strategy == "random":
+    # No-data cells (imported DEMs): only places a footprint away from every one.
+    clear = hm.clear_of_nodata(footprint_m)
+    if strategy == "random" and clear is None:
         x = rng.uniform(xmin + margin_m, xmax - margin_m, n)
         y = rng.uniform(ymin + margin_m, ymax - margin_m, n)
-    elif strategy == "flat":
-        k = max(3, int(round(footprint_m / hm.resolution)) | 1)
-        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-        rough = cv2.dilate(hm.heights, disc) - cv2.erode(hm.heights, disc)
-        ok = rough <= flat_tolerance_m
+    elif strategy in ("random", "flat"):
+        ok = np.ones(hm.shape, bool) if clear is None else clear
+        if strategy == "flat":
+            k = max(3, int(round(footprint_m / hm.resolution)) | 1)
+            disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+            rough = cv2.dilate(hm.heights, disc) - cv2.erode(hm.heights, disc)
+            ok &= rough <= flat_tolerance_m
         rows, cols = np.nonzero(ok)
         x_c, y_c = hm.origin[0] + cols * hm.resolution, hm.origin[1] + rows * hm.resolution
         inside = hm.distance_to_edge(x_c, y_c) >= margin_m
         rows, cols = rows[inside], cols[inside]
         if len(rows) == 0:
             raise KrockError(
-                f"map {hm.meta.get('spec', '')}: no flat ground for spawn='flat' "
+                f"map {hm.meta.get('spec', '')}: no {'flat ' * (strategy == 'flat')}ground"
+                f"{' clear of no-data' * (clear is not None)} for spawn='{strategy}' "
                 f"(footprint {footprint_m} m, tolerance {flat_tolerance_m} m)"
             )
         pick = rng.integers(0, len(rows), n)
@@ -125,7 +130,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     from krocktrav.world.heightfield import add_heightfield
 
     sim, rcfg = cfg["simulation"], cfg["robot"]
-    hm = Heightmap.load(heightmap_path)
+    hm = Heightmap.load(heightmap_path, nodata=True)
     rng = job_rng(map_name, seed)
 
     client = BulletClient(pybullet.DIRECT)

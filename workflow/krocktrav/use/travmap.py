@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from krocktrav.data.patches import PatchGeometry, affine, cut
+from krocktrav.data.patches import PatchGeometry, affine, cut, touches_nodata
 from krocktrav.errors import DataError
 from krocktrav.io import read_json, write_json, write_npy
 from krocktrav.world.heightmap import Heightmap
@@ -118,10 +118,7 @@ def known(
     x, y = np.ravel(x), np.ravel(y)
     m = affine(hm, x, y, np.full(len(x), yaw), geo)
     ok = _inside(hm, m, geo.pixels)
-    nodata = getattr(hm, "nodata", None)
-    if nodata is not None and nodata.any():
-        from krocktrav.data.patches import touches_nodata
-
+    if hm.nodata is not None and hm.nodata.any():
         ok[ok] = ~touches_nodata(hm, x[ok], y[ok], np.full(int(ok.sum()), yaw), geo)
     return ok
 
@@ -330,7 +327,7 @@ def run(
             pred.check_geometry(read_json(geometry_json), geometry_json)
         except DataError as e:
             raise DataError(f"{model_path}: {e}") from e
-    hm = Heightmap.load(heightmap_path)
+    hm = Heightmap.load(heightmap_path, nodata=True)
     check_fits(hm, geo, heightmap_path)
     tm = compute(hm, pred, n_headings, stride_px, method)
     out = Path(out_dir)
@@ -339,7 +336,7 @@ def run(
     write_npy(out / FILES["mean"], tm.mean)
     run_info = read_json(run_info_json) if run_info_json else {}
     name = Path(heightmap_path).stem
-    nodata = getattr(hm, "nodata", None)
+    nodata = hm.nodata
     info = {
         "map": name,
         "value": "calibrated probability that the robot advances more than the model's "

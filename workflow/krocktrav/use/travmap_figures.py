@@ -55,7 +55,7 @@ def _extents(hm: Heightmap, tm) -> tuple[tuple, tuple]:
 
 def _shade(hm: Heightmap, ax, ext) -> None:
     ax.imshow(hillshade(hm), cmap="gray", extent=ext, origin="upper", vmin=0, vmax=255)
-    nodata = getattr(hm, "nodata", None)
+    nodata = hm.nodata
     if nodata is not None and nodata.any():
         rgba = np.zeros((*nodata.shape, 4))
         rgba[nodata] = UNKNOWN

@@ -2,7 +2,9 @@
 
 Reads 8/16-bit PNG, .npy (with this package's .json sidecar), .npz and GeoTIFF (pixel
 size from its tags), flips north-up files to our south-up rows and resamples onto the
-map's grid; every error names the spec file and field.
+map's grid; every error names the spec file and field. No-data cells (params.nodata,
+NaN, a GeoTIFF's nodata tag) are filled by inpainting for the simulator and masked (the
+mask follows the resampling); the terrain stage saves the mask beside the heights.
 """
 
 from __future__ import annotations
@@ -36,8 +38,10 @@ def resolve_file(spec_path: Path, name: str) -> Path:
 
 def _read_file(
     path: Path, p: dict[str, Any], spec_path: Path
-) -> tuple[np.ndarray, list[float] | None, str]:
-    """Raw heights in file units, the resolution the file states (if any), and row 0's edge."""
+) -> tuple[np.ndarray, list[float] | None, str, float, float | None]:
+    """Raw values of the file, the resolution it states (if any), row 0's edge, the factor
+    to metres (PNG: height_scale_m / full scale; 1 otherwise) and its own no-data value
+    (a GeoTIFF's GDAL_NODATA tag)."""
     fld = "params.file"
     suffix = path.suffix.lower()
     if suffix == ".png":
@@ -52,7 +56,7 @@ def _read_file(
         if img.dtype not in (np.uint8, np.uint16):
             raise SpecError.at(spec_path, fld, f"{path} is {img.dtype}; expected 8- or 16-bit")
         full = float(np.iinfo(img.dtype).max)
-        return img.astype(np.float64) / full * p["height_scale_m"], None, "north"
+        return img, None, "north", p["height_scale_m"] / full, None
     if suffix == ".npy":
         arr = np.load(path, allow_pickle=False)
         stated = None
@@ -63,7 +67,7 @@ def _read_file(
             info = json.loads(side.read_text())
             if "resolution_m" in info:
                 stated = [float(info["resolution_m"])] * 2
-        return arr, stated, "south"
+        return arr, stated, "south", 1.0, None
     if suffix == ".npz":
         with np.load(path, allow_pickle=False) as z:
             key = p["key"] or (
@@ -73,7 +77,7 @@ def _read_file(
                 raise SpecError.at(
                     spec_path, "params.key", f"'{p['key']}' is not in {path}; it holds {z.files}"
                 )
-            return z[key], None, "north"
+            return z[key], None, "north", 1.0, None
     # GeoTIFF (or a plain TIFF)
     import tifffile
 
@@ -88,11 +92,9 @@ def _read_file(
         )
         if scale is not None and model == 1 and unit is not None:  # projected, metric
             stated = [float(scale[0]) * unit, float(scale[1]) * unit]
-        nodata = tif.pages[0].tags.get(42113)  # GDAL_NODATA
-        if nodata is not None:
-            arr = arr.astype(np.float64)
-            arr[arr == float(str(nodata.value).strip("\x00"))] = np.nan
-    return arr, stated, "north"
+        tag = tif.pages[0].tags.get(42113)  # GDAL_NODATA
+        nodata = float(str(tag.value).strip("\x00")) if tag is not None else None
+    return arr, stated, "north", 1.0, nodata
 
 
 def import_heights(ctx: _Ctx) -> np.ndarray:
@@ -103,7 +105,7 @@ def import_heights(ctx: _Ctx) -> np.ndarray:
     if not path.is_file():
         raise SpecError.at(spec_path, "params.file", f"file {path} does not exist")
     try:
-        raw, stated, row0 = _read_file(path, p, spec_path)
+        raw, stated, row0, to_m, file_nodata = _read_file(path, p, spec_path)
     except SpecError:
         raise
     except Exception as e:  # a corrupt file: say which spec and field led to it
@@ -115,11 +117,7 @@ def import_heights(ctx: _Ctx) -> np.ndarray:
             "params.file",
             f"{path} holds a {raw.dtype} array of shape {raw.shape}; expected 2-D heights",
         )
-    bad = int((~np.isfinite(raw)).sum()) if np.issubdtype(raw.dtype, np.floating) else 0
-    if bad:
-        raise SpecError.at(
-            spec_path, "params.file", f"{path} has {bad} NaN, infinite or no-data heights"
-        )
+    nodata = _nodata_mask(raw, [p["nodata"], file_nodata], path, spec_path)
 
     given = p["file_resolution_m"]
     if stated is not None and given is not None and not np.allclose(stated, given, rtol=1e-6):
@@ -138,8 +136,10 @@ def import_heights(ctx: _Ctx) -> np.ndarray:
     dx, dy = (v * p["horizontal_scale"] for v in native)
 
     if (p["row0"] if p["row0"] != "auto" else row0) == "north":
-        raw = raw[::-1]  # our row 0 is the low-y (south) edge
-    h = raw.astype(np.float64) * p["vertical_scale"]
+        raw, nodata = raw[::-1], nodata[::-1]  # our row 0 is the low-y (south) edge
+    h = np.where(nodata, 0.0, raw.astype(np.float64)) * (to_m * p["vertical_scale"])
+    if nodata.any():
+        h = fill_nodata(h, nodata)
 
     res = spec["resolution_m"]
     ny_f, nx_f = h.shape
@@ -161,12 +161,25 @@ def import_heights(ctx: _Ctx) -> np.ndarray:
         # Cubic when upsampling keeps DEM slopes continuous; area-like when shrinking.
         interp = cv2.INTER_CUBIC if min(dx, dy) >= res else cv2.INTER_LINEAR
         src = h.astype(np.float32)
+        # A map sample is no-data when its interpolation draws on a no-data cell: the mask
+        # goes through the same blur and a linear remap, grown by one cell first for the
+        # cubic's wider support.
+        reach = nodata.astype(np.float32)
+        if interp == cv2.INTER_CUBIC:
+            reach = cv2.dilate(reach, np.ones((3, 3), np.uint8))
         if min(dx, dy) < res:  # pre-blur to avoid aliasing when shrinking
             k = max(1, int(round(res / min(dx, dy))))
             src = cv2.blur(src, (k, k), borderType=cv2.BORDER_REPLICATE)
+            reach = cv2.blur(reach, (k, k), borderType=cv2.BORDER_REPLICATE)
         h = cv2.remap(src, mx, my, interp, borderMode=cv2.BORDER_REPLICATE)
+        remapped = cv2.remap(reach, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        nodata = remapped > 0
+    if nodata.all():
+        raise SpecError.at(
+            spec_path, "params.nodata", f"every sample of the map from {path} is no-data"
+        )
     if p["subtract_min"]:  # after resampling, so cubic overshoot cannot dip below 0
-        h = h - h.min()
+        h = h - h[~nodata].min()
     h = h + p["offset_m"]
     size = [(nx - 1) * res, (ny - 1) * res]
     if spec["size_m"] is not None and not np.allclose(spec["size_m"], size, atol=res / 2):
@@ -183,8 +196,44 @@ def import_heights(ctx: _Ctx) -> np.ndarray:
         "source_resolution_m": list(native),
         "horizontal_scale": p["horizontal_scale"],
         "vertical_scale": p["vertical_scale"],
+        "nodata_value": p["nodata"] if p["nodata"] is not None else file_nodata,
     }
+    spec["_nodata"] = nodata  # the mask travels with the spec, as the import meta does
     return h.astype(np.float32)
+
+
+# Inpainting radius (cells): the neighbourhood each filled cell draws on.
+_FILL_RADIUS = 5
+
+
+def _nodata_mask(raw: np.ndarray, values: list, path: Path, spec_path: Path) -> np.ndarray:
+    """Cells that hold a no-data value (params.nodata, the file's tag) or NaN; infinite
+    heights are an error (a corrupt file, not a marker)."""
+    mask = np.zeros(raw.shape, bool)
+    if np.issubdtype(raw.dtype, np.floating):
+        inf = int(np.isinf(raw).sum())
+        if inf:
+            raise SpecError.at(spec_path, "params.file", f"{path} has {inf} infinite heights")
+        mask |= np.isnan(raw)
+    for v in values:
+        if v is not None:
+            mask |= raw == v
+    if mask.all():
+        raise SpecError.at(
+            spec_path, "params.nodata", f"every cell of {path} is no-data ({values}, NaN)"
+        )
+    return mask
+
+
+def fill_nodata(h: np.ndarray, nodata: np.ndarray) -> np.ndarray:
+    """Heights for the simulator where the file has none: Navier-Stokes inpainting from the
+    valid cells around (OpenCV cv2.inpaint, INPAINT_NS, radius _FILL_RADIUS cells), so a
+    hole is bridged by a smooth surface rather than a cliff; deterministic. (OpenCV 5.1's
+    INPAINT_TELEA returns garbage on float32 images.) Everything else masks these cells."""
+    base = float(h[~nodata].mean())  # inpainted in float32 around a small offset
+    src = np.where(nodata, 0.0, h - base).astype(np.float32)
+    filled = cv2.inpaint(src, nodata.astype(np.uint8), _FILL_RADIUS, cv2.INPAINT_NS)
+    return np.where(nodata, filled.astype(np.float64) + base, h)
 
 
 # --------------------------------------------------------------------------- previews

@@ -377,6 +377,12 @@ FAMILIES: dict[str, Family] = {
             "vertical_scale": Param(1.0, "positive", "factor applied to the heights"),
             "subtract_min": Param(False, "bool", "shift heights so the lowest is 0"),
             "offset_m": Param(0.0, "number", "added to the heights after scaling (m)"),
+            "nodata": Param(
+                None,
+                "number",
+                "file value marking cells without data (PNG: the pixel value; others: "
+                "the stored value); NaN and a GeoTIFF's nodata tag are no-data too",
+            ),
             "row0": Param(
                 "auto",
                 "choice",

@@ -4,6 +4,8 @@ Heights are float32 metres in an array indexed ``heights[row, col]`` where the r
 runs along +y and the column along +x. Sample (row j, col i) sits at world
 ``x = origin[0] + i * resolution``, ``y = origin[1] + j * resolution``.
 Each map carries its own size, resolution and origin; nothing assumes a square map.
+An imported DEM may have no-data cells: `nodata` (bool, same shape) marks them; their
+heights are filled for the simulator (world.dem.fill_nodata) and masked everywhere else.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ class Heightmap:
     resolution: float  # metres per pixel
     origin: tuple[float, float] = (0.0, 0.0)  # world (x, y) of sample [0, 0]
     meta: dict[str, Any] = field(default_factory=dict)
+    nodata: np.ndarray | None = None  # bool (ny, nx): no-data cells (heights filled), or None
 
     def __post_init__(self) -> None:
         self.heights = np.asarray(self.heights, dtype=np.float32)
@@ -41,6 +44,10 @@ class Heightmap:
             raise DataError(f"resolution must be > 0 m/px, got {self.resolution}")
         self.resolution = float(self.resolution)
         self.origin = (float(self.origin[0]), float(self.origin[1]))
+        if self.nodata is not None:
+            self.nodata = np.asarray(self.nodata, dtype=bool)
+            if self.nodata.shape != self.heights.shape:
+                raise DataError(f"no-data mask {self.nodata.shape} != heights {self.heights.shape}")
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -89,10 +96,24 @@ class Heightmap:
         x, y = np.asarray(x), np.asarray(y)
         return np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y])
 
-    # Files: <name>.npy holds the heights, <name>.json the resolution, origin and meta.
+    def clear_of_nodata(self, radius_m: float) -> np.ndarray | None:
+        """Cells at least `radius_m` from every no-data cell (None when the map has none)."""
+        if self.nodata is None or not self.nodata.any():
+            return None
+        import cv2
+
+        d = cv2.distanceTransform(
+            (~self.nodata).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE
+        )
+        return d * self.resolution >= radius_m
+
+    # Files: <name>.npy holds the heights, <name>.json the resolution, origin and meta,
+    # <name>.nodata.npy the no-data mask (bool; all False for a procedural map).
     def save(self, npy_path: str | os.PathLike) -> None:
         npy_path = Path(npy_path)
         write_npy(npy_path, self.heights)
+        mask = self.nodata if self.nodata is not None else np.zeros(self.shape, bool)
+        write_npy(nodata_file(npy_path), mask)
         write_json(sidecar(npy_path), self.describe())
 
     def describe(self) -> dict[str, Any]:
@@ -104,11 +125,16 @@ class Heightmap:
             "size_m": list(self.size_m),
             "min_m": float(self.heights.min()),
             "max_m": float(self.heights.max()),
+            "nodata_cells": int(self.nodata.sum()) if self.nodata is not None else 0,
             "meta": self.meta,
         }
 
     @classmethod
-    def load(cls, npy_path: str | os.PathLike, mmap: bool = False) -> Heightmap:
+    def load(
+        cls, npy_path: str | os.PathLike, mmap: bool = False, nodata: bool = False
+    ) -> Heightmap:
+        """The saved map; with `nodata` also its mask (<name>.nodata.npy; a rule that asks
+        for it declares the file). A map saved without a mask has none."""
         npy_path = Path(npy_path)
         if not npy_path.exists():
             raise MissingFileError(f"heightmap {npy_path} does not exist")
@@ -116,8 +142,17 @@ class Heightmap:
         heights = np.load(npy_path, mmap_mode="r" if mmap else None)
         if list(heights.shape) != info["shape"]:
             raise DataError(f"{npy_path}: shape {heights.shape} != {info['shape']} in its .json")
-        return cls(heights, info["resolution_m"], tuple(info["origin_m"]), info.get("meta", {}))
+        mask = None
+        if nodata and nodata_file(npy_path).exists():
+            mask = np.load(nodata_file(npy_path))
+        return cls(
+            heights, info["resolution_m"], tuple(info["origin_m"]), info.get("meta", {}), mask
+        )
 
 
 def sidecar(npy_path: str | os.PathLike) -> Path:
     return Path(npy_path).with_suffix(".json")
+
+
+def nodata_file(npy_path: str | os.PathLike) -> Path:
+    return Path(npy_path).with_suffix(".nodata.npy")

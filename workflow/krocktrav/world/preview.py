@@ -12,6 +12,8 @@ from krocktrav.errors import DataError
 from krocktrav.io import atomic_path
 from krocktrav.world.heightmap import Heightmap
 
+NODATA_BGR = (217, 89, 69)  # no-data cells in previews: one blue, outside the tint
+
 
 def hillshade(hm: Heightmap, azimuth_deg: float = 315.0, altitude_deg: float = 45.0) -> np.ndarray:
     """uint8 shaded relief, north (+y) up, for previews."""
@@ -30,7 +32,10 @@ def preview_image(hm: Heightmap) -> np.ndarray:
     norm = ((h - h.min()) / span * 255).astype(np.uint8) if span > 0 else np.zeros_like(h, np.uint8)
     tint = cv2.applyColorMap(norm[::-1], cv2.COLORMAP_VIRIDIS).astype(np.float32)
     shade = hillshade(hm).astype(np.float32)[..., None] / 255.0
-    return np.clip(tint * (0.35 + 0.65 * shade), 0, 255).astype(np.uint8)
+    img = np.clip(tint * (0.35 + 0.65 * shade), 0, 255).astype(np.uint8)
+    if hm.nodata is not None:
+        img[hm.nodata[::-1]] = NODATA_BGR
+    return img
 
 
 def write_png(path: str | os.PathLike, img: np.ndarray) -> None:

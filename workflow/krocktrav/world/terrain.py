@@ -1,6 +1,7 @@
 """The terrain stage: generate a map from its spec, save heights, sidecar and preview.
 
-Heights are float32 metres, deterministic per seed; the map's origin is (0, 0).
+Heights are float32 metres, deterministic per seed; the map's origin is (0, 0). An
+imported DEM's no-data cells are filled and masked (<map>.nodata.npy, docs/formats.md).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def generate(spec_path: str | os.PathLike, height_scale: float = 1.0) -> Heightm
         meta.update(spec.get("_import_meta", {}))
     if spec["description"]:
         meta["description"] = spec["description"]
-    return Heightmap(heights, spec["resolution_m"], (0.0, 0.0), meta=meta)
+    return Heightmap(heights, spec["resolution_m"], (0.0, 0.0), meta, spec.pop("_nodata", None))
 
 
 # --------------------------------------------------------------------------- imports
