@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn.utils import parametrize
@@ -147,7 +148,10 @@ class OnePassCNN(nn.Module):
         top-left pixel is (stride * i, stride * j), h = (H - pixels) // stride + 1.
 
         BatchNorm is folded into the convolutions; the head's region means become box
-        filters (avg_pool2d, stride 1) of a 1x1 convolution, read at each region's offset."""
+        filters (cv2.boxFilter, the fastest here) of a 1x1 convolution, read at each
+        region's offset."""
+        import cv2
+
         F = nn.functional
         y = canvas
         layers = list(self.body)
@@ -158,18 +162,24 @@ class OnePassCNN(nn.Module):
             y = F.relu(F.conv2d(y, w, b, conv.stride), inplace=True)
         g, f = self.regions, self.side
         w = self.fc.weight[0].reshape(-1, g, g)  # (C, g, g): flatten order of forward
-        per_region = F.conv2d(y, w.permute(1, 2, 0).reshape(g * g, -1, 1, 1))
-        per_region = per_region.contiguous()  # one plane per region, for the box filters
+        planes = F.conv2d(y, w.permute(1, 2, 0).reshape(g * g, -1, 1, 1))[0]
+        planes = planes.contiguous().numpy()  # (g * g, H, W): one plane per region
         h, wd = y.shape[-2] - f + 1, y.shape[-1] - f + 1
-        out = torch.full((h, wd), float(self.fc.bias[0]))
+        out = np.full((h, wd), float(self.fc.bias[0]), np.float64)
         # adaptive_avg_pool2d's regions: [floor(i f / g), ceil((i + 1) f / g)).
         edges = [(i * f // g, -(-(i + 1) * f // g)) for i in range(g)]
         for a, (r0, r1) in enumerate(edges):
-            box = F.avg_pool2d(per_region[:, a * g : (a + 1) * g], (r1 - r0, 1), 1)[0]
             for b, (c0, c1) in enumerate(edges):
-                plane = box[b, r0 : r0 + h]
-                out += F.avg_pool1d(plane[:, None, c0:], c1 - c0, 1)[:, 0, :wd]
-        return out
+                # Anchor (0, 0): box[i, j] is the mean of plane[i : i + kh, j : j + kw].
+                box = cv2.boxFilter(
+                    planes[a * g + b],
+                    -1,
+                    (c1 - c0, r1 - r0),
+                    anchor=(0, 0),
+                    borderType=cv2.BORDER_CONSTANT,
+                )
+                out += box[r0 : r0 + h, c0 : c0 + wd]
+        return torch.from_numpy(out.astype(np.float32))
 
 
 REGISTRY: dict[str, Callable[[int], nn.Module]] = {

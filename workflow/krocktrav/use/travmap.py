@@ -8,11 +8,12 @@ map or touches no-data is unknown (NaN), never a confident value.
 Two ways to get the values (docs/travmap.md):
 
 - one pass (models with `dense_logits`, e.g. `onepass`): per heading the map is rotated
-  once into a canvas whose rows and columns are the patch's, and the network runs over the
-  canvas; the logit at lattice point (i, j) is the patch whose top-left canvas pixel is
-  (stride i, stride j). Each grid point takes the lattice pose nearest to it (at most
-  stride * resolution / sqrt(2) away, within the grid cell), so every value is exact for
-  a pose that is there: equal to cutting and classifying that pose's patch.
+  once into a canvas whose rows and columns are the patch's (cv2.warpAffine, the sampling
+  data.patches.cut uses), and the network runs over the canvas; the logit at lattice
+  point (i, j) is the patch whose top-left canvas pixel is (stride i, stride j). Each
+  grid point takes the lattice pose nearest to it (at most stride * resolution / sqrt(2)
+  away, within the grid cell), so every value is exact for a pose that is there: equal
+  to cutting and classifying that pose's patch.
 - patches (every other model): the patch of every grid pose is cut (`data.patches.cut`)
   and classified in blocks.
 """
@@ -26,6 +27,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from krocktrav.data.patches import PatchGeometry, affine, cut, touches_nodata
@@ -154,32 +156,28 @@ def lattice_poses(
 
 
 def _canvas(
-    heights, hm: Heightmap, geo: PatchGeometry, yaw: float, r0: int, c0: int, h: int, w: int
-):
-    """Canvas pixels [r0, r0 + h) x [c0, c0 + w): the map bilinearly sampled (torch
-    grid_sample, clamped at the edge like Heightmap.height_at), shape (1, 1, h, w)."""
-    import torch
-
-    ny, nx = hm.shape
+    heights: np.ndarray,
+    hm: Heightmap,
+    geo: PatchGeometry,
+    yaw: float,
+    r0: int,
+    c0: int,
+    h: int,
+    w: int,
+) -> np.ndarray:
+    """Canvas pixels [r0, r0 + h) x [c0, c0 + w): the map bilinearly sampled (one
+    cv2.warpAffine, clamped at the edge like Heightmap.height_at), float32 (h, w)."""
     u, v = _frame(yaw, geo)
     k = geo.resolution_m / hm.resolution
-    # map pixel col = k (C u_x + R v_x), row = k (C u_y + R v_y); as torch's normalised
-    # coordinates over an output of size (h, w) with align_corners=True.
-    theta = np.zeros((2, 3))
-    for a, n in ((0, nx), (1, ny)):
-        sc = 2.0 / (n - 1)
-        ca, ra = k * u[a], k * v[a]
-        theta[a] = [
-            sc * ca * (w - 1) / 2,
-            sc * ra * (h - 1) / 2,
-            sc * (ca * (c0 + (w - 1) / 2) + ra * (r0 + (h - 1) / 2)) - 1,
+    # map pixel col = k (C u_x + R v_x), row = k (C u_y + R v_y), C = c0 + x, R = r0 + y.
+    m = np.array(
+        [
+            [k * u[0], k * v[0], k * (u[0] * c0 + v[0] * r0)],
+            [k * u[1], k * v[1], k * (u[1] * c0 + v[1] * r0)],
         ]
-    grid = torch.nn.functional.affine_grid(
-        torch.as_tensor(theta, dtype=torch.float32)[None], [1, 1, h, w], align_corners=True
     )
-    return torch.nn.functional.grid_sample(
-        heights, grid, mode="bilinear", padding_mode="border", align_corners=True
-    )
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    return cv2.warpAffine(heights, m, (w, h), flags=flags, borderMode=cv2.BORDER_REPLICATE)
 
 
 def _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok) -> np.ndarray:
@@ -211,8 +209,9 @@ def _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok) -> np.ndarray:
             (b1 - b0 - 1) * step + p,
             (j1 - j0 - 1) * step + p,
         )
+        x = torch.from_numpy(canvas)[None, None].contiguous(memory_format=torch.channels_last)
         with torch.no_grad():
-            logits = net.dense_logits(canvas.contiguous(memory_format=torch.channels_last))
+            logits = net.dense_logits(x)
         vals[sel] = logits.numpy()[ii[sel] - b0, jj[sel] - j0]
     out[ok] = vals
     return out
@@ -240,7 +239,6 @@ def compute(
     """The oriented map of `hm` by `predictor` (learn.predictor.Predictor).
 
     `method` "auto" runs one pass when the network has `dense_logits`, else patches."""
-    import torch
 
     geo = geometry_of(predictor)
     dense = hasattr(predictor.net, "dense_logits")
@@ -257,7 +255,7 @@ def compute(
         # Heights relative to their mean: small float32 values (the first layer ignores
         # any constant, so this changes nothing but rounding).
         h = hm.heights.astype(np.float64)
-        heights = torch.as_tensor((h - h.mean()).astype(np.float32))[None, None]
+        heights = np.ascontiguousarray(h - h.mean(), dtype=np.float32)
         step = net.stride
         for k, yaw in enumerate(yaws):
             x, y, i, j = lattice_poses(hm, geo, yaw, stride_px, step)
