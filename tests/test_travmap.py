@@ -414,6 +414,7 @@ def test_bad_map_names_and_models_stop_before_any_job(tmp_path):
         ({"maps__apply": ["small_nosuch*"]}, [], "maps.apply.*small_nosuch"),
         ({"travmap__model": "other/model.pt"}, [], "travmap.model.*other/model.pt"),
         ({"travmap__model": SMALL}, [], "travmap.model.*not a model file"),
+        ({"travmap__model": "p9"}, [], "travmap.model.*'p9' is not a sweep point"),
         ({}, ["results/small/travmap/atlantis/min.png"], "map 'atlantis' is not defined"),
     ]
     for change, targets, message in cases:

@@ -134,6 +134,14 @@ TRAVMAP_MAPS = sorted(set(ROLES["test"]) | set(APPLY))
 if config["travmap"]["model"] == "selected":
     TRAVMAP_MODEL = f"{R}/models/selected/model.pt"
     TRAVMAP_RUN_INFO = [f"{R}/models/selected.json"]
+elif re.fullmatch(r"p\d+", config["travmap"]["model"]):  # a sweep point of this study
+    if int(config["travmap"]["model"][1:]) not in SWEEP:
+        raise WorkflowError(
+            f"config: key 'travmap.model': '{config['travmap']['model']}' is not a sweep "
+            f"point (train.sweep has p0..p{len(SWEEP) - 1})"
+        )
+    TRAVMAP_MODEL = f"{R}/models/{config['travmap']['model']}/model.pt"
+    TRAVMAP_RUN_INFO = [f"{R}/models/{config['travmap']['model']}/metrics.json"]
 else:
     TRAVMAP_MODEL = config["travmap"]["model"]
     if not os.path.isfile(TRAVMAP_MODEL):
@@ -150,7 +158,9 @@ else:
     TRAVMAP_RUN_INFO = [
         f
         for f in (
-            os.path.join(os.path.dirname(os.path.abspath(TRAVMAP_MODEL)), "metrics.json"),
+            os.path.join(
+                os.path.dirname(os.path.abspath(TRAVMAP_MODEL)), "metrics.json"
+            ),
             os.path.dirname(os.path.abspath(TRAVMAP_MODEL)) + ".json",
         )
         if os.path.isfile(f)
@@ -163,6 +173,23 @@ def travmap_geometry(wildcards):
     a model from elsewhere (it brings its geometry)."""
     if wildcards.map in ROLES["test"]:
         return [f"{R}/patches/{wildcards.map}/geometry.json"]
-    if config["travmap"]["model"] == "selected":
+    if config["travmap"]["model"] == "selected" or config["travmap"]["model"] in [
+        f"p{i}" for i in SWEEP
+    ]:
         return [f"{R}/dataset/geometry.json"]
     return []
+
+
+def travmap_map(wildcards):
+    """The map's heights; an unknown map name stops the plan with a message naming it."""
+    if wildcards.map not in MAPS:
+        known = ", ".join(sorted(MAPS)[:12]) + (", ..." if len(MAPS) > 12 else "")
+        raise WorkflowError(
+            f"{R}/travmap/{wildcards.map}/: map '{wildcards.map}' is not defined in "
+            f"{config['maps_dir']}/ (known: {known}); add a spec there (maps/README.md)"
+        )
+    return {
+        "heights": f"{R}/terrain/{wildcards.map}.npy",
+        "meta": f"{R}/terrain/{wildcards.map}.json",
+        "nodata": f"{R}/terrain/{wildcards.map}.nodata.npy",  # unknown on the maps
+    }

@@ -1,18 +1,3 @@
-def travmap_map(wildcards):
-    """The map's heights; an unknown map name stops the plan with a message naming it."""
-    if wildcards.map not in MAPS:
-        known = ", ".join(sorted(MAPS)[:12]) + (", ..." if len(MAPS) > 12 else "")
-        raise WorkflowError(
-            f"{R}/travmap/{wildcards.map}/: map '{wildcards.map}' is not defined in "
-            f"{config['maps_dir']}/ (known: {known}); add a spec there (maps/README.md)"
-        )
-    return {
-        "heights": f"{R}/terrain/{wildcards.map}.npy",
-        "meta": f"{R}/terrain/{wildcards.map}.json",
-        "nodata": f"{R}/terrain/{wildcards.map}.nodata.npy",  # unknown on the maps
-    }
-
-
 rule travmap:
     input:
         unpack(travmap_map),

@@ -355,18 +355,34 @@ def run(
     return info
 
 
+def nodata_support(hm: Heightmap) -> np.ndarray:
+    """support[r, c]: the cell between samples (r, c) and (r + 1, c + 1) has a no-data
+    corner, i.e. bilinear sampling inside it draws on no-data."""
+    m = np.pad(hm.nodata, ((0, 1), (0, 1)), mode="edge")
+    return m[:-1, :-1] | m[1:, :-1] | m[:-1, 1:] | m[1:, 1:]
+
+
+def nodata_at(support: np.ndarray, col: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """Whether bilinear sampling at fractional map pixel (col, row) draws on no-data. A
+    coordinate within _EDGE_EPS_PX of a sample counts the cells on both sides, so that
+    rounding never flips the answer between callers (patches here, maps in use.travmap)."""
+    ny, nx = support.shape
+    e = _EDGE_EPS_PX
+    c0, c1 = (np.clip(np.floor(col + d), 0, nx - 1).astype(np.int64) for d in (-e, e))
+    r0, r1 = (np.clip(np.floor(row + d), 0, ny - 1).astype(np.int64) for d in (-e, e))
+    return support[r0, c0] | support[r0, c1] | support[r1, c0] | support[r1, c1]
+
+
 def touches_nodata(hm: Heightmap, x, y, yaw, geo: PatchGeometry) -> np.ndarray:
-    """Whether each pose's patch draws on a no-data cell of the map (hm.nodata): a patch
-    pixel whose bilinear support holds one. A coordinate within _EDGE_EPS_PX of a sample
-    counts both cells beside it, so rounding cannot flip the answer between callers.
-    Float64 coordinates (affine); only poses within reach of no-data are looked at."""
+    """Whether each pose's patch draws on a no-data cell of the map (hm.nodata): some
+    patch pixel's bilinear sampling does (nodata_at). Float64 coordinates (affine); only
+    poses within reach of no-data are looked at."""
     x, y, yaw = (np.asarray(v, dtype=np.float64).reshape(-1) for v in (x, y, yaw))
     out = np.zeros(len(x), bool)
     if hm.nodata is None or not hm.nodata.any() or len(x) == 0:
         return out
     ny, nx = hm.shape
-    m = np.pad(hm.nodata, ((0, 1), (0, 1)), mode="edge")
-    support = m[:-1, :-1] | m[1:, :-1] | m[:-1, 1:] | m[1:, 1:]  # cells (r..r+1, c..c+1)
+    support = nodata_support(hm)
     far = cv2.distanceTransform((~hm.nodata).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     # Farthest patch pixel from the pose, in map pixels, with rounding to spare.
     reach = np.hypot(max(geo.behind_m, geo.ahead_m), geo.half_width_m) / hm.resolution + 3
@@ -375,17 +391,14 @@ def touches_nodata(hm: Heightmap, x, y, yaw, geo: PatchGeometry) -> np.ndarray:
         np.clip(np.rint(r), 0, ny - 1).astype(int), np.clip(np.rint(c), 0, nx - 1).astype(int)
     ]
     cand = np.flatnonzero(near <= reach)
-    p, e = geo.pixels, _EDGE_EPS_PX
+    p = geo.pixels
     cc, rr = (g.ravel().astype(np.float64) for g in np.meshgrid(np.arange(p), np.arange(p)))
     for b in range(0, len(cand), 256):
         i = cand[b : b + 256]
         a = affine(hm, x[i], y[i], yaw[i], geo)
         col = a[:, 0, 0, None] * cc + a[:, 0, 1, None] * rr + a[:, 0, 2, None]
         row = a[:, 1, 0, None] * cc + a[:, 1, 1, None] * rr + a[:, 1, 2, None]
-        c0, c1 = (np.clip(np.floor(col + d), 0, nx - 1).astype(np.int64) for d in (-e, e))
-        r0, r1 = (np.clip(np.floor(row + d), 0, ny - 1).astype(np.int64) for d in (-e, e))
-        hit = support[r0, c0] | support[r0, c1] | support[r1, c0] | support[r1, c1]
-        out[i] = hit.any(axis=1)
+        out[i] = nodata_at(support, col, row).any(axis=1)
     return out
 
 

@@ -30,7 +30,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from krocktrav.data.patches import PatchGeometry, affine, cut, touches_nodata
+from krocktrav.data.patches import (
+    PatchGeometry,
+    affine,
+    cut,
+    nodata_at,
+    nodata_support,
+    touches_nodata,
+)
 from krocktrav.errors import DataError
 from krocktrav.io import read_json, write_json, write_npy
 from krocktrav.world.heightmap import Heightmap
@@ -114,13 +121,14 @@ def _inside(hm: Heightmap, m: np.ndarray, p: int) -> np.ndarray:
 
 
 def known(
-    hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: float, geo: PatchGeometry
+    hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: float, geo: PatchGeometry, nodata=True
 ) -> np.ndarray:
-    """Poses whose whole patch is on the map and touches no no-data cell."""
+    """Poses whose whole patch is on the map and (with `nodata`) touches no no-data cell
+    (data.patches.touches_nodata)."""
     x, y = np.ravel(x), np.ravel(y)
     m = affine(hm, x, y, np.full(len(x), yaw), geo)
     ok = _inside(hm, m, geo.pixels)
-    if hm.nodata is not None and hm.nodata.any():
+    if nodata and hm.nodata is not None and hm.nodata.any():
         ok[ok] = ~touches_nodata(hm, x[ok], y[ok], np.full(int(ok.sum()), yaw), geo)
     return ok
 
@@ -155,29 +163,36 @@ def lattice_poses(
     return x, y, i, j
 
 
-def _canvas(
-    heights: np.ndarray,
-    hm: Heightmap,
-    geo: PatchGeometry,
-    yaw: float,
-    r0: int,
-    c0: int,
-    h: int,
-    w: int,
-) -> np.ndarray:
-    """Canvas pixels [r0, r0 + h) x [c0, c0 + w): the map bilinearly sampled (one
-    cv2.warpAffine, clamped at the edge like Heightmap.height_at), float32 (h, w)."""
+def _canvas_matrix(hm: Heightmap, geo: PatchGeometry, yaw: float, r0: int, c0: int):
+    """2 x 3 matrix from pixel (x, y) of the canvas window at (r0, c0) to map (col, row):
+    col = k (C u_x + R v_x), row = k (C u_y + R v_y), with C = c0 + x, R = r0 + y."""
     u, v = _frame(yaw, geo)
     k = geo.resolution_m / hm.resolution
-    # map pixel col = k (C u_x + R v_x), row = k (C u_y + R v_y), C = c0 + x, R = r0 + y.
-    m = np.array(
+    return np.array(
         [
             [k * u[0], k * v[0], k * (u[0] * c0 + v[0] * r0)],
             [k * u[1], k * v[1], k * (u[1] * c0 + v[1] * r0)],
         ]
     )
+
+
+def _canvas(heights: np.ndarray, m: np.ndarray, h: int, w: int) -> np.ndarray:
+    """The map bilinearly sampled over a canvas window (one cv2.warpAffine, clamped at the
+    edge like Heightmap.height_at), float32 (h, w)."""
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
     return cv2.warpAffine(heights, m, (w, h), flags=flags, borderMode=cv2.BORDER_REPLICATE)
+
+
+def _window_touches_nodata(support, m, h, w, top, left, p) -> np.ndarray:
+    """For patches with top-left canvas pixels (top, left) in a window: does any of their
+    pixels sample no-data (the rule of data.patches.touches_nodata, per canvas pixel once,
+    then p x p window sums of a summed-area table)."""
+    X, Y = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    col = m[0, 0] * X + m[0, 1] * Y + m[0, 2]
+    row = m[1, 0] * X + m[1, 1] * Y + m[1, 2]
+    area = cv2.integral(nodata_at(support, col, row).astype(np.uint8))  # (h + 1, w + 1)
+    bottom, right = top + p, left + p
+    return (area[bottom, right] - area[top, right] - area[bottom, left] + area[top, left]) > 0
 
 
 def _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok) -> np.ndarray:
@@ -193,26 +208,23 @@ def _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok) -> np.ndarray:
     width = (int(jj.max()) - int(jj.min())) * step + p
     rows = max(1, (_BAND_PIXELS // width - p) // step + 1)  # lattice rows per band
     vals = np.empty(len(ii), np.float32)
+    support = nodata_support(hm) if hm.nodata is not None and hm.nodata.any() else None
     for b0 in range(ia, ib, rows):
         b1 = min(ib, b0 + rows)
         sel = (ii >= b0) & (ii < b1)
         if not sel.any():
             continue
         j0, j1 = int(jj[sel].min()), int(jj[sel].max()) + 1
-        canvas = _canvas(
-            heights,
-            hm,
-            geo,
-            yaw,
-            b0 * step,
-            j0 * step,
-            (b1 - b0 - 1) * step + p,
-            (j1 - j0 - 1) * step + p,
-        )
-        x = torch.from_numpy(canvas)[None, None].contiguous(memory_format=torch.channels_last)
+        h, w = (b1 - b0 - 1) * step + p, (j1 - j0 - 1) * step + p
+        m = _canvas_matrix(hm, geo, yaw, b0 * step, j0 * step)
+        x = torch.from_numpy(_canvas(heights, m, h, w))[None, None]
         with torch.no_grad():
-            logits = net.dense_logits(x)
-        vals[sel] = logits.numpy()[ii[sel] - b0, jj[sel] - j0]
+            logits = net.dense_logits(x.contiguous(memory_format=torch.channels_last))
+        band = logits.numpy()[ii[sel] - b0, jj[sel] - j0]
+        if support is not None:
+            top, left = (ii[sel] - b0) * step, (jj[sel] - j0) * step
+            band[_window_touches_nodata(support, m, h, w, top, left, p)] = np.nan
+        vals[sel] = band
     out[ok] = vals
     return out
 
@@ -259,7 +271,8 @@ def compute(
         step = net.stride
         for k, yaw in enumerate(yaws):
             x, y, i, j = lattice_poses(hm, geo, yaw, stride_px, step)
-            ok = known(hm, x, y, yaw, geo).reshape(x.shape)
+            # No-data is checked on the canvas, once per canvas pixel (_one_pass_heading).
+            ok = known(hm, x, y, yaw, geo, nodata=False).reshape(x.shape)
             logits = _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok)
             prob[k] = 1.0 / (1.0 + np.exp(-logits / predictor.temperature))
         offset = step * geo.resolution_m / math.sqrt(2)

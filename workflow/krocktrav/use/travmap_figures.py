@@ -150,7 +150,11 @@ def draw_view3d(hm: Heightmap, tm, name: str, path: Path, max_side: int = 160) -
     x = tm.origin_m[0] + np.arange(0, nx, k) * tm.resolution_m
     y = tm.origin_m[1] + np.arange(0, ny, k) * tm.resolution_m
     X, Y = np.meshgrid(x, y)
+    from matplotlib.colors import LightSource
+
     colours = _cmap()(np.ma.masked_invalid(vals))
+    # Shaded by the relief (light from the north-west), so the shape reads in 3-D.
+    colours[..., :3] = LightSource(315, 45).shade_rgb(colours[..., :3], z, fraction=0.6)
     fig = plt.figure(figsize=(6.4, 5.0))
     ax = fig.add_subplot(projection="3d")
     ax.plot_surface(X, Y, z, facecolors=colours, rstride=1, cstride=1, linewidth=0, shade=False)
