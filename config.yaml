@@ -30,11 +30,13 @@ train:
   epochs: 2
   tail_epochs: 1
   batch_size: 128
-  # 8 points: the thesis's MicroResNet7x7-SE over two learning rates and two seeds (the
+  # 9 points: the thesis's MicroResNet7x7-SE over two learning rates and two seeds (the
   # seed spread tells a tie from a win), its 3x3 variant, the wheeled-robot paper's CNN,
-  # and the HOG + random-forest baseline on two seeds.
+  # the HOG + random-forest baseline on two seeds and the one-pass network.
   sweep:
     - {model: [microresnet7_se], lr: [0.001, 0.003], seed: [0, 1]}
     - {model: [microresnet3, cnn], lr: [0.001], seed: [0]}
     - {model: [hog_rf], seed: [0, 1]}
+    # The one-pass network (docs/travmap.md): its AUC beside the others.
+    - {model: [onepass], lr: [0.003], seed: [0]}
   learning_curve: {fractions: [0.1, 0.3]}

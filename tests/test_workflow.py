@@ -177,6 +177,7 @@ def test_training_change_plans_only_training_and_evaluation(rerun_copy):
         "learning_curve",
         "evaluate",
         "evaluation_summary",
+        "travmap",
         "all",
     }, planned
     assert planned["train"] == 2  # the baseline has no epochs: it stays

@@ -7,6 +7,7 @@ maps:
   train: [small_bumps, small_steps]
   validation: []
   test: [small_test]
+  apply: [small_dem]  # a PNG scan with no-data: maps only
   calibration: small_flat
 simulation:
   seeds: [0, 1]
@@ -33,3 +34,6 @@ train:
   learning_curve: {fractions: [0.3]}
 evaluation:
   bootstrap: 200
+travmap:  # 8 headings at 20 cm: a few seconds by the patch path
+  headings: 8
+  stride_px: 10

@@ -10,7 +10,7 @@ $defs:
   model:
     description: a model of the registry (krocktrav.learn.models.REGISTRY and the baseline hog_rf; a test keeps them equal)
     type: string
-    enum: [cnn, microresnet3, microresnet3_se, microresnet7, microresnet7_se, hog_rf]
+    enum: [cnn, microresnet3, microresnet3_se, microresnet7, microresnet7_se, onepass, hog_rf]
 properties:
   maps_dir:
     type: string
@@ -42,6 +42,11 @@ properties:
         default: []
         description: training-family maps held out for validation (dataset.validation_by = maps)
       test: {type: array, items: {type: string}, minItems: 1}
+      apply:
+        type: array
+        items: {type: string}
+        default: []
+        description: "maps that only get traversability maps (travmap): terrain and maps, no simulation, no ground truth; each pattern must match a map"
       calibration: {type: string, default: flat, description: the flat calibration map}
   robot:
     type: object
@@ -247,6 +252,19 @@ properties:
             default: [0.1, 0.3]
             description: shares of the training runs; [] = no learning curve
           seed: {type: integer, minimum: 0, default: 0, description: "seeds which runs are kept"}
+  travmap:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: oriented traversability maps of every test and apply map (docs/travmap.md)
+    properties:
+      headings: {type: integer, minimum: 1, default: 32, description: "headings 2 pi k / K, k = 0..K-1 (yaw 0 along +x, counter-clockwise)"}
+      stride_px: {type: integer, minimum: 1, default: 5, description: grid spacing in map samples (5 = 10 cm at 2 cm/px)}
+      model:
+        type: string
+        minLength: 1
+        default: selected
+        description: "'selected' (this study's selected model, models/selected/model.pt), 'p<i>' (this study's sweep point i, e.g. the one-pass model: its maps cost seconds where other models' cost minutes), or a model file (model.pt) of another study, relative to the working directory"
   mlflow:
     type: object
     additionalProperties: false

@@ -65,25 +65,31 @@ def spawn_poses(
             f"map {hm.meta.get('spec', '')} of {hm.size_m} m is too small for an "
             f"edge margin of {margin_m} m"
         )
-    if strategy == "random":
+    # No-data cells (imported DEMs): only places a footprint away from every one.
+    clear = hm.clear_of_nodata(footprint_m)
+    if strategy == "random" and clear is None:
         x = rng.uniform(xmin + margin_m, xmax - margin_m, n)
         y = rng.uniform(ymin + margin_m, ymax - margin_m, n)
-    elif strategy == "flat":
-        import cv2  # only here: 0.1 s of every job's start otherwise
+    elif strategy in ("random", "flat"):
+        ok = np.ones(hm.shape, bool) if clear is None else clear
+        if strategy == "flat":
+            import cv2  # only here: 0.1 s of every job's start otherwise
 
-        k = max(3, int(round(footprint_m / hm.resolution)) | 1)
-        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-        rough = cv2.dilate(hm.heights, disc) - cv2.erode(hm.heights, disc)
-        ok = rough <= flat_tolerance_m
+            k = max(3, int(round(footprint_m / hm.resolution)) | 1)
+            disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+            rough = cv2.dilate(hm.heights, disc) - cv2.erode(hm.heights, disc)
+            ok &= rough <= flat_tolerance_m
         rows, cols = np.nonzero(ok)
         x_c, y_c = hm.origin[0] + cols * hm.resolution, hm.origin[1] + rows * hm.resolution
         inside = hm.distance_to_edge(x_c, y_c) >= margin_m
         rows, cols = rows[inside], cols[inside]
         if len(rows) == 0:
             raise KrockError(
-                f"{hm.meta.get('spec', 'map')}: spawn 'flat' finds no flat ground (height "
-                f"range <= {flat_tolerance_m} m over a {footprint_m:.2f} m disc, at least "
-                f"{margin_m} m from the edge); set 'spawn: random' in the spec"
+                f"{hm.meta.get('spec', 'map')}: spawn '{strategy}' finds no "
+                f"{'flat ' * (strategy == 'flat')}ground"
+                f"{' clear of no-data' * (clear is not None)} (height range <= "
+                f"{flat_tolerance_m} m over a {footprint_m:.2f} m disc, at least {margin_m} m "
+                "from the edge); set 'spawn: random' in the spec"
             )
         pick = rng.integers(0, len(rows), n)
         # Jitter within the chosen pixel so spawns are not on a grid.
@@ -146,7 +152,7 @@ def run_job(
 
     _malloc_for_big_allocations()
     sim, rcfg = cfg["simulation"], cfg["robot"]
-    hm = Heightmap.load(heightmap_path)
+    hm = Heightmap.load(heightmap_path, nodata=True)
     rng = job_rng(map_name, seed)
     spawn = spawn or sim["spawn"]
 
