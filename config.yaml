@@ -31,3 +31,7 @@ train:
   sweep:
     - {lr: 0.001}
     - {lr: 0.003}
+# The simulator against the network on hand-made terrain (maps/probe/, docs/explain.md).
+probe:
+  maps: ["probe_*"]
+  seeds: [0, 1, 2]

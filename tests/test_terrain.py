@@ -52,7 +52,9 @@ def test_catalog_has_the_study_maps_and_is_fast():
     assert len(train) >= 30 and len(evals) >= 10
     assert "flat" in cat and "real_jacksboro" in cat
     for n, e in cat.items():  # the naming convention the study config relies on
-        folder = {"train_": "train", "eval_": "eval", "real_": "real"}.get(n[: n.find("_") + 1])
+        folder = {"train_": "train", "eval_": "eval", "real_": "real", "probe_": "probe"}.get(
+            n[: n.find("_") + 1]
+        )
         assert e.spec_path.parent.name == (folder or "maps"), n
     # The slope spec expands to one map per height factor, 1 to 7.
     assert {"train_slope_01_x1", "train_slope_01_x7"} <= set(cat)

@@ -24,3 +24,6 @@ train:
   sweep:
     - {lr: 0.001}
     - {lr: 0.003}
+probe:
+  maps: [small_probe]
+  seeds: [0, 1]

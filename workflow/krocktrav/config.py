@@ -96,6 +96,13 @@ def _cross_checks(config: dict) -> list[str]:
                 f"key 'advancement.window_s': {adv['window_s']} s does not fit in an episode's "
                 f"walking time (simulation.episode_s - settle_s = {walk:g} s)"
             )
+    probe = config.get("probe")
+    if probe and sim and adv:
+        if probe["episode_s"] <= sim["settle_s"] + adv["window_s"]:
+            out.append(
+                f"key 'probe.episode_s': {probe['episode_s']} s does not hold the settle "
+                f"({sim['settle_s']} s), the gait's ramp-in and a {adv['window_s']} s window"
+            )
     return out
 
 

@@ -57,6 +57,19 @@ for _role in ("train", "test"):
         )
 CAL = config["maps"]["calibration"]
 STUDY_MAPS = ROLES["train"] + ROLES["validation"] + ROLES["test"]
+# Probe maps (hand-made terrain, docs/explain.md): simulated like any map, at their cells.
+PROBE_MAPS = kdataset.match(list(MAPS), config["probe"]["maps"])
+for _m in PROBE_MAPS:
+    if _m in STUDY_MAPS or _m == CAL:
+        raise WorkflowError(
+            f"config: key 'probe.maps': map '{_m}' also has a study role (train, "
+            "validation, test or calibration)"
+        )
+    if kspec.load_spec(MAPS[_m].spec_path)["family"] != "probe":
+        raise WorkflowError(
+            f"config: key 'probe.maps': map '{_m}' ({MAPS[_m].spec_path}) is not of "
+            "family 'probe'"
+        )
 SWEEP = list(range(len(config["train"]["sweep"])))
 
 
@@ -89,11 +102,19 @@ def spec(wildcards):
 
 
 def seeds(map_name):
+    if map_name in PROBE_MAPS:
+        return config["probe"]["seeds"]
     return (
         config["simulation"]["calibration_seeds"]
         if map_name == CAL
         else config["simulation"]["seeds"]
     )
+
+
+def sim_cfg(map_name):
+    """A simulation job's config sections: a probe map's jobs also take the probe's."""
+    probe = ["probe"] if map_name in PROBE_MAPS else []
+    return cfg("simulation", "robot", *probe)
 
 
 # Every (map, seed) advancement job of the study, as parallel lists for expand(..., zip).

@@ -21,7 +21,7 @@ rule simulate:
         mem_mb=1500,
         runtime=20,
     params:
-        cfg=cfg("simulation", "robot"),
+        cfg=lambda w: sim_cfg(w.map),
     shell:
         "krocktrav simulate --config {params.cfg} --map {wildcards.map:q}"
         " --heightmap {input.heights:q} --seed {wildcards.seed} --out {output:q} > {log:q} 2>&1"

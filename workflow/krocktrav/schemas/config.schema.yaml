@@ -158,3 +158,31 @@ properties:
         type: [string, "null"]
         default: null
         description: null = a SQLite store at <results>/mlflow.db
+  probe:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      The simulator against the network on hand-made terrain (docs/explain.md): maps of
+      the probe family lay out cells, each one obstacle at a known distance ahead of a known
+      start pose; the simulator walks each cell and the model predicts it
+    properties:
+      maps:
+        type: array
+        items: {type: string}
+        default: ["probe_*"]
+        description: glob patterns over map names (maps of family probe); [] runs no probe
+      seeds:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 1
+        uniqueItems: true
+        default: [0, 1, 2]
+        description: one simulation job per probe map and seed, walking every cell once; episodes per cell = the number of seeds
+      episode_s:
+        type: number
+        exclusiveMinimum: 0
+        default: 5.0
+        description: simulated seconds per probe episode; must reach the end of the window that starts at the steady start
+      jitter_m: {type: number, minimum: 0, default: 0.02, description: seeded uniform jitter of each spawn's x and y (m)}
+      jitter_deg: {type: number, minimum: 0, default: 3.0, description: seeded uniform jitter of each spawn's yaw (deg)}

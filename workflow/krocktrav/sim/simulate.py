@@ -52,13 +52,17 @@ def spawn_poses(
     strategy: str = "random",
     footprint_m: float = 0.6,
     flat_tolerance_m: float = 0.02,
+    cell_jitter: tuple[float, float] = (0.0, 0.0),
 ) -> np.ndarray:
     """(n, 3) spawn poses x, y, yaw: at least `margin_m` from the edge, yaw uniform and
     drawn independently of the position (the prior work tied yaw to y).
 
     "flat" keeps only places where the height over the robot's footprint (a disc of
-    `footprint_m` diameter) varies by at most `flat_tolerance_m`.
+    `footprint_m` diameter) varies by at most `flat_tolerance_m`. "cells" (probe maps)
+    starts n episodes at each of the map's cells instead (`cell_poses`).
     """
+    if strategy == "cells":
+        return cell_poses(rng, hm, n, *cell_jitter)
     xmin, xmax, ymin, ymax = hm.bounds
     if xmax - xmin <= 2 * margin_m or ymax - ymin <= 2 * margin_m:
         raise KrockError(
@@ -91,9 +95,30 @@ def spawn_poses(
         x = np.clip(x, xmin + margin_m, xmax - margin_m)
         y = np.clip(y, ymin + margin_m, ymax - margin_m)
     else:
-        raise KrockError(f"simulation.spawn is '{strategy}', expected 'random' or 'flat'")
+        raise KrockError(
+            f"simulation.spawn is '{strategy}', expected 'random' or 'flat' ('cells' is for "
+            "probe maps)"
+        )
     yaw = rng.uniform(-np.pi, np.pi, n)
     return np.stack([x, y, yaw], axis=1)
+
+
+def cell_poses(
+    rng: np.random.Generator, hm: Heightmap, n: int, jitter_m: float, jitter_rad: float
+) -> np.ndarray:
+    """(cells * n, 3) spawn poses of a probe map: n per cell at the spawn pose its sidecar
+    records (cell-major: episode e walks cell e // n), each moved by a seeded uniform jitter
+    of up to `jitter_m` in x and y and `jitter_rad` in yaw."""
+    cells = hm.meta.get("cells")
+    if not cells:
+        raise KrockError(
+            f"{hm.meta.get('spec', 'map')}: spawn 'cells' needs a map that lays out cells "
+            "(family probe; its sidecar's 'cells')"
+        )
+    base = np.repeat([[c["spawn_x"], c["spawn_y"], c["yaw"]] for c in cells], n, axis=0)
+    k = len(base)
+    jitter = rng.uniform(-1.0, 1.0, (k, 3)) * [jitter_m, jitter_m, jitter_rad]
+    return base + jitter
 
 
 def _code_version() -> str:
@@ -144,16 +169,22 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
     krock = robot.Krock(client, rcfg["urdf"], rcfg["gait"])
     geometry = robot.body_geometry(rcfg["urdf"])
 
+    # A probe map (its sidecar lays out cells): each job walks every cell once, in shorter
+    # episodes (config `probe`); any other map takes the configured spawn.
+    probe = cfg["probe"] if "cells" in hm.meta else None
+    spawn = "cells" if probe else sim["spawn"]
+    episode_s = probe["episode_s"] if probe else sim["episode_s"]
     spawns = spawn_poses(
         rng,
         hm,
-        sim["episodes_per_job"],
+        1 if probe else sim["episodes_per_job"],
         sim["edge_margin_m"],
-        sim["spawn"],
+        spawn,
         footprint_m=geometry["length_m"],
+        cell_jitter=(probe["jitter_m"], np.radians(probe["jitter_deg"])) if probe else (0, 0),
     )
     dt = 1.0 / sim["pose_rate_hz"]
-    n_steps = int(round(sim["episode_s"] * sim["pose_rate_hz"]))
+    n_steps = int(round(episode_s * sim["pose_rate_hz"]))
     n_settle = int(round(sim["settle_s"] * sim["pose_rate_hz"]))
     ns_per_step = int(round(1e9 * dt))
     # Episodes sit end to end on the job clock, one step apart.
@@ -243,9 +274,9 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                 "heightmap": hm.describe(),
                 "code_version": _code_version(),
                 "pose_rate_hz": sim["pose_rate_hz"],
-                "episode_s": sim["episode_s"],
+                "episode_s": episode_s,
                 "settle_s": sim["settle_s"],
-                "spawn": sim["spawn"],
+                "spawn": spawn,
                 "drop_height_m": sim["drop_height_m"],
             },
         )

@@ -54,6 +54,12 @@ def generate(spec_path: str | os.PathLike, height_scale: float = 1.0) -> Heightm
     }
     if spec["family"] == "import":
         meta.update(spec.get("_import_meta", {}))
+    if "_cells" in spec:  # a probe map: its cells' start poses, for the 'cells' spawn
+        if spec["height_scales"] != [1.0]:
+            raise SpecError.at(
+                spec_path, "height_scales", "a probe map's cells have known sizes: give none"
+            )
+        meta.update(spec["_cells"])
     if spec["description"]:
         meta["description"] = spec["description"]
     return Heightmap(heights, spec["resolution_m"], (0.0, 0.0), meta=meta)
