@@ -16,6 +16,7 @@ include: "workflow/rules/patches.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/probe.smk"
 
 
 rule all:
@@ -26,3 +27,4 @@ rule all:
         trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
         drops=f"{R}/advancement/drops_summary.csv",
         card=f"{R}/dataset/card.json",
+        probe=[f"{R}/figures/probe/agreement.png"] if PROBE_MAPS else [],

@@ -173,3 +173,132 @@ def test_probe_map_simulates_one_short_episode_per_cell(small_probe):
         assert abs(e["x"] - c["spawn_x"]) <= 0.02 and abs(e["y"] - c["spawn_y"]) <= 0.02
     poses = pd.read_parquet(d / "seed0.parquet")
     assert poses["t"].max() == pytest.approx(cfg["probe"]["episode_s"])
+
+
+# ---------------------------------------------------------------- network against simulator
+
+
+def test_window_starts_at_the_calibrated_steady_start():
+    from krocktrav.sim.robot import STRIDE_HZ
+    from krocktrav.use import probe
+
+    assert probe.RAMP_IN_S == pytest.approx(1.0 / STRIDE_HZ)
+    assert probe.window_start_s({"drop_first_s": 1.0}, {"steady_start_s": 2.6}) == 2.6
+    assert probe.window_start_s({"drop_first_s": 1.0}, {}) == pytest.approx(2.25)
+
+
+def _outcomes(small_probe, poses=None):
+    import pandas as pd
+
+    from krocktrav.use.probe import episode_outcomes
+
+    cfg, d = small_probe
+    hm = Heightmap.load(d / "small_probe.npy")
+    poses = pd.read_parquet(d / "seed0.parquet") if poses is None else poses
+    return hm, episode_outcomes(poses, hm, 2.25, 2.0, 0.19, 2.0, 0.44)
+
+
+def test_simulator_walks_over_the_low_wall_and_not_the_high_one(small_probe):
+    hm, eps = _outcomes(small_probe)
+    assert list(eps["cell"]) == [0, 1]
+    low, high = eps.iloc[0], eps.iloc[1]
+    assert low["outcome"] == "success" and low["advancement"] > 0.4
+    assert high["outcome"] == "short" and high["advancement"] < 0.1
+    # Over the low wall the window starts near the cell's start pose (the robot spawned
+    # lead_m behind it); the high one, right at the start pose, stops the head before it.
+    c0, c1 = hm.meta["cells"]
+    assert abs(low["x"] - c0["x"]) < 0.1 and abs(low["y"] - c0["y"]) < 0.05
+    assert c1["x"] - 0.25 < high["x"] < c1["x"] - 0.05
+
+
+def test_flips_fail_edges_are_censored_and_short_episodes_are_refused(small_probe):
+    import pandas as pd
+
+    from krocktrav.errors import DataError
+
+    _, d = small_probe
+    poses = pd.read_parquet(d / "seed0.parquet")
+    # Episode 0 ends at 3 s on its back (tilted 3 rad about x); episode 1 at 3 s at the
+    # map's edge: what the simulator logs when it stops an episode early.
+    cut_ = poses[(poses["episode"] == 1) | (poses["t"] <= 3.0)].copy()
+    cut_ = cut_[(cut_["episode"] == 0) | (cut_["t"] <= 3.0)].copy()
+    last0 = cut_.index[(cut_["episode"] == 0)][-1]
+    cut_.loc[last0, ["qx", "qy", "qz", "qw"]] = [np.sin(1.5), 0.0, 0.0, np.cos(1.5)]
+    last1 = cut_.index[(cut_["episode"] == 1)][-1]
+    cut_.loc[last1, ["x", "y"]] = [0.2, 1.5]
+    _, eps = _outcomes(small_probe, cut_)
+    assert list(eps["outcome"]) == ["flipped", "censored"]
+    # An episode that simply stops before its window ends: the config is too short.
+    short = poses[poses["t"] <= 3.5]
+    with pytest.raises(DataError, match="raise probe.episode_s"):
+        _outcomes(small_probe, short)
+    # A pose table of another map (other cell count) is refused.
+    with pytest.raises(DataError, match="1 cells|2 cells"):
+        _outcomes(small_probe, poses[poses["episode"] == 0])
+
+
+@pytest.fixture(scope="module")
+def network():
+    """A real (untrained, seeded) network of the registry behind the Predictor."""
+    import torch
+
+    from krocktrav.data.patches import PatchGeometry
+    from krocktrav.learn import models
+    from krocktrav.learn.predictor import Predictor
+
+    torch.manual_seed(0)
+    geo = PatchGeometry(0.02, 0.4, 0.92, 67)
+    g = {"resolution_m": 0.02, "behind_m": 0.4, "ahead_m": 0.92, "pixels": 67}
+    g |= {"pose_row": geo.pose_row, "pose_col": geo.pose_col}
+    return Predictor("cnn", g, 1.0, models.build("cnn", 67).eval()), geo
+
+
+def test_compare_puts_the_network_at_each_cells_start_pose(small_probe, network):
+    import pandas as pd
+
+    from krocktrav.data.patches import cut
+    from krocktrav.use.probe import CELL_COLUMNS, compare
+
+    model, geo = network
+    hm, eps = _outcomes(small_probe)
+    # Two seeds: the second seed's episodes as a copy whose high wall was climbed.
+    more = eps.assign(seed=1)
+    more.loc[1, ["advancement", "outcome"]] = [0.5, "success"]
+    both = pd.concat([eps, more], ignore_index=True)
+    t = compare(hm, both, model, "model.pt", "small_probe")
+    assert list(t.columns) == CELL_COLUMNS and len(t) == 2
+    cells = hm.meta["cells"]
+    xs, ys = [c["x"] for c in cells], [c["y"] for c in cells]
+    want = model.predict(cut(hm, xs, ys, [0.0, 0.0], geo)[0])
+    assert np.allclose(t["p_network"], want)
+    actual = model.predict(cut(hm, both["x"], both["y"], both["yaw"], geo)[0])
+    assert np.allclose(t["p_network_actual"], [actual[[0, 2]].mean(), actual[[1, 3]].mean()])
+    assert list(t["episodes"]) == [2, 2] and list(t["successes"]) == [2, 1]
+    assert list(t["sim_share"]) == [1.0, 0.5]
+    # A 1-1 tie is no majority: the high wall counts as not traversable.
+    assert list(t["sim_traversable"]) == [True, False]
+    assert list(t["agree"]) == list((t["p_network"] >= 0.5) == t["sim_traversable"])
+    assert t["magnitude"].tolist() == [0.02, 0.30] and set(t["unit"]) == {"m"}
+
+
+def test_agreement_counts_cells_and_lists_disagreements(small_probe, network, tmp_path):
+    import pandas as pd
+
+    from krocktrav.use.probe import agreement, compare
+
+    model, _ = network
+    hm, eps = _outcomes(small_probe)
+    t = compare(hm, eps, model, "model.pt", "small_probe")
+    # Two maps: as simulated, and one where the network is made to say the opposite.
+    a, b = tmp_path / "a.parquet", tmp_path / "b.parquet"
+    t.to_parquet(a)
+    flip = t.assign(map="other", p_network=1.0 - t["sim_share"])
+    flip["network_traversable"] = flip["p_network"] >= 0.5
+    flip["agree"] = flip["network_traversable"] == flip["sim_traversable"]
+    flip.to_parquet(b)
+    s = agreement([str(a), str(b)], tmp_path / "a.json", tmp_path / "d.csv", tmp_path / "a.png")
+    assert s["cells"] == 4 and s["maps"]["other"]["agree"] == 0
+    assert s["agree"] == int(t["agree"].sum()) and s["share"] == s["agree"] / 4
+    dis = pd.read_csv(tmp_path / "d.csv")
+    assert len(dis) == 4 - s["agree"] and set(dis["map"]) >= {"other"}
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -146,6 +146,20 @@ def _evaluation_summary(a):
     evaluate.summarise(a.evaluations, a.selected, a.study, a.out)
 
 
+def _probe(a):
+    from krocktrav import config
+    from krocktrav.use import probe
+
+    cfg = config.load(a.config)
+    probe.run(cfg, a.heightmap, a.poses, a.calibration, a.model, a.out, a.figure)
+
+
+def _probe_agreement(a):
+    from krocktrav.use import probe
+
+    probe.agreement(a.cells, a.out, a.table, a.figure)
+
+
 def _check_config(a):
     from krocktrav import config
 
@@ -278,6 +292,21 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--selected", required=True)
     s.add_argument("--study", required=True)
     s.add_argument("--out", required=True, help="CSV")
+
+    s = cmd("probe", _probe, "network against simulator on the cells of one probe map")
+    s.add_argument("--config", required=True)
+    s.add_argument("--heightmap", required=True, help="the probe map's heights .npy")
+    s.add_argument("--poses", nargs="+", required=True, help="its pose tables, one per seed")
+    s.add_argument("--calibration", required=True)
+    s.add_argument("--model", required=True, help="the selected model file")
+    s.add_argument("--out", required=True, help="per-cell table (.parquet)")
+    s.add_argument("--figure", required=True, help="heat maps PNG")
+
+    s = cmd("probe-agreement", _probe_agreement, "agreement over every probe cell")
+    s.add_argument("--cells", nargs="+", required=True, help="per-cell tables of the probe maps")
+    s.add_argument("--out", required=True, help="agreement.json")
+    s.add_argument("--table", required=True, help="the disagreeing cells (.csv)")
+    s.add_argument("--figure", required=True, help="agreement PNG")
     return p
 
 
