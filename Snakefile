@@ -16,6 +16,7 @@ include: "workflow/rules/patches.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/explain.smk"
 include: "workflow/rules/probe.smk"
 
 
@@ -27,4 +28,5 @@ rule all:
         trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
         drops=f"{R}/advancement/drops_summary.csv",
         card=f"{R}/dataset/card.json",
+        explain=expand(f"{R}/figures/explain/{{group}}.png", group=EXPLAIN_GROUPS),
         probe=[f"{R}/figures/probe/agreement.png"] if PROBE_MAPS else [],

@@ -9,6 +9,7 @@ dependencies:
   - pip
   - pip:
       - torch==2.13.0
+      - captum==0.9.0
       - pybullet==3.2.7
       - numpy==2.4.6
       - pandas==3.1.2

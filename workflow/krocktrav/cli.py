@@ -160,6 +160,17 @@ def _probe_agreement(a):
     probe.agreement(a.cells, a.out, a.table, a.figure)
 
 
+def _explain(a):
+    import torch
+
+    from krocktrav import config
+    from krocktrav.use import explain
+
+    torch.set_num_threads(a.threads)
+    cfg = config.load(a.config)
+    explain.run(cfg, a.model, a.test, a.patches, a.out_dir, a.samples)
+
+
 def _check_config(a):
     from krocktrav import config
 
@@ -307,6 +318,15 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="agreement.json")
     s.add_argument("--table", required=True, help="the disagreeing cells (.csv)")
     s.add_argument("--figure", required=True, help="agreement PNG")
+
+    s = cmd("explain", _explain, "Grad-CAM galleries of the selected model on the test maps")
+    s.add_argument("--config", required=True)
+    s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--model", required=True, help="the selected model file")
+    s.add_argument("--test", nargs="+", required=True, help="test_<map>.parquet files")
+    s.add_argument("--patches", nargs="+", required=True, help="their maps' patch folders")
+    s.add_argument("--out-dir", required=True, help="folder of the gallery PNGs")
+    s.add_argument("--samples", required=True, help="the samples shown (.parquet)")
     return p
 
 

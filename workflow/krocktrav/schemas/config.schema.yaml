@@ -186,3 +186,17 @@ properties:
         description: simulated seconds per probe episode; must reach the end of the window that starts at the steady start
       jitter_m: {type: number, minimum: 0, default: 0.02, description: seeded uniform jitter of each spawn's x and y (m)}
       jitter_deg: {type: number, minimum: 0, default: 3.0, description: seeded uniform jitter of each spawn's yaw (deg)}
+  explain:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Grad-CAM galleries of the selected model on the test maps (docs/explain.md)
+    properties:
+      per_group: {type: integer, minimum: 1, default: 12, description: samples shown per group (confident traversable, confident not traversable, false positives, false negatives)}
+      confident:
+        type: number
+        exclusiveMinimum: 0.5
+        exclusiveMaximum: 1
+        default: 0.9
+        description: a correct prediction is confident when its probability is at least this (traversable) or at most 1 - this (not traversable)
+      seed: {type: integer, minimum: 0, default: 0, description: seeds which samples each group shows}
