@@ -6,6 +6,10 @@
 configfile: "config.yaml"
 
 
+# `snakemake --report results/report.html`: the study on one page (docs/explain.md).
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/terrain.smk"
 include: "workflow/rules/simulate.smk"
@@ -18,6 +22,7 @@ include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/explain.smk"
 include: "workflow/rules/probe.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:
@@ -30,3 +35,4 @@ rule all:
         card=f"{R}/dataset/card.json",
         explain=expand(f"{R}/figures/explain/{{group}}.png", group=EXPLAIN_GROUPS),
         probe=[f"{R}/figures/probe/agreement.png"] if PROBE_MAPS else [],
+        robot=f"{R}/figures/robot",

@@ -32,7 +32,11 @@ rule drops_summary:
             **ADVANCEMENT_JOBS,
         ),
     output:
-        f"{R}/advancement/drops_summary.csv",
+        report(
+            f"{R}/advancement/drops_summary.csv",
+            caption="../report/drops.rst",
+            category="3. Dataset",
+        ),
     log:
         f"{R}/logs/drops_summary.log",
     group:
@@ -54,7 +58,12 @@ rule trajectories:
             f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
         ),
     output:
-        f"{R}/figures/trajectories/{{map}}.png",
+        report(
+            f"{R}/figures/trajectories/{{map}}.png",
+            caption="../report/trajectories.rst",
+            category="2. Simulation",
+            labels={"map": "{map}"},
+        ),
     log:
         f"{R}/logs/trajectories/{{map}}.log",
     group:

@@ -58,9 +58,19 @@ rule dataset_card:
         + expand(f"{R}/dataset/test_{{map}}.parquet", map=ROLES["test"]),
     output:
         card=f"{R}/dataset/card.json",
-        card_md=f"{R}/dataset/card.md",
-        histogram=f"{R}/dataset/advancement.png",
-        gallery=f"{R}/dataset/gallery.png",
+        card_md=report(
+            f"{R}/dataset/card.md", caption="../report/card.rst", category="3. Dataset"
+        ),
+        histogram=report(
+            f"{R}/dataset/advancement.png",
+            caption="../report/advancement.rst",
+            category="3. Dataset",
+        ),
+        gallery=report(
+            f"{R}/dataset/gallery.png",
+            caption="../report/gallery.rst",
+            category="3. Dataset",
+        ),
     log:
         f"{R}/logs/dataset_card.log",
     group:

@@ -8,7 +8,13 @@ rule evaluate:
         study=f"{R}/mlflow/study.json",
     output:
         metrics=f"{R}/evaluation/{{map}}.json",
-        roc=f"{R}/evaluation/{{map}}.roc.png",
+        roc=report(
+            f"{R}/evaluation/{{map}}.roc.png",
+            caption="../report/roc.rst",
+            category="5. Evaluation on the test maps",
+            subcategory="ROC curves",
+            labels={"map": "{map}"},
+        ),
     log:
         f"{R}/logs/evaluate/{{map}}.log",
     benchmark:
@@ -38,7 +44,12 @@ rule evaluation_summary:
         selected=f"{R}/models/selected.json",
         study=f"{R}/mlflow/study.json",
     output:
-        f"{R}/evaluation/summary.csv",
+        report(
+            f"{R}/evaluation/summary.csv",
+            caption="../report/evaluation_summary.rst",
+            category="5. Evaluation on the test maps",
+            subcategory="summary",
+        ),
     log:
         f"{R}/logs/evaluation_summary.log",
     group:

@@ -29,7 +29,11 @@ rule contact_sheet:
         heights=expand(f"{R}/terrain/{{map}}.npy", map=STUDY_MAPS + [CAL]),
         meta=expand(f"{R}/terrain/{{map}}.json", map=STUDY_MAPS + [CAL]),
     output:
-        f"{R}/terrain/contact_sheet.png",
+        report(
+            f"{R}/terrain/contact_sheet.png",
+            caption="../report/contact_sheet.rst",
+            category="1. Robot and terrain",
+        ),
     log:
         f"{R}/logs/terrain/contact_sheet.log",
     group:

@@ -1,0 +1,27 @@
+# Figures made only for the report (`snakemake --report`, docs/explain.md): Krock walking.
+
+
+rule robot_walk:
+    input:
+        code=code("render-robot"),
+        urdf=URDF,
+    output:
+        report(
+            directory(f"{R}/figures/robot"),
+            patterns=["{name}.gif", "frame_{frame,0020}.png"],
+            caption="../report/robot.rst",
+            category="1. Robot and terrain",
+        ),
+    log:
+        f"{R}/logs/robot_walk.log",
+    group:
+        "post"
+    shadow:
+        SHADOW
+    conda:
+        "../../envs/explain.yaml"
+    params:
+        gait=config["robot"]["gait"],
+    shell:
+        "krocktrav render-robot --urdf {input.urdf:q} --gait {params.gait} --seconds 4"
+        " --fps 10 --out-dir {output:q} > {log:q} 2>&1"
