@@ -107,7 +107,9 @@ def test_completed_study_plans_nothing(rerun_copy):
 
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"train": {"epochs": 3}})
-    assert set(planned) == {"train", "select", "evaluate", "evaluation_summary", "all"}, planned
+    # Everything that reads the selected model follows: evaluation, Grad-CAM, the probe.
+    after_model = {"evaluate", "evaluation_summary", "explain", "probe", "probe_agreement"}
+    assert set(planned) == {"train", "select", "all"} | after_model, planned
     assert planned["train"] == 2
 
 
