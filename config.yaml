@@ -40,3 +40,7 @@ train:
     # The one-pass network (docs/travmap.md): its AUC beside the others.
     - {model: [onepass], lr: [0.003], seed: [0]}
   learning_curve: {fractions: [0.1, 0.3]}
+# The simulator against the network on hand-made terrain (maps/probe/, docs/explain.md).
+probe:
+  maps: ["probe_*"]
+  seeds: [0, 1, 2]

@@ -171,15 +171,12 @@ def test_completed_study_plans_nothing(rerun_copy):
 
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"train": {"epochs": 3}})
-    assert set(planned) == {
-        "train",
-        "select",
-        "learning_curve",
-        "evaluate",
-        "evaluation_summary",
-        "travmap",
-        "all",
-    }, planned
+    # Everything that reads the selected model follows: evaluation, maps, Grad-CAM, probe.
+    after_model = {"evaluate", "evaluation_summary", "travmap", "explain", "probe"}
+    assert (
+        set(planned)
+        == {"train", "select", "learning_curve", "probe_agreement", "all"} | after_model
+    ), planned
     assert planned["train"] == 2  # the baseline has no epochs: it stays
 
 
@@ -187,7 +184,9 @@ def test_adding_a_test_map_plans_only_that_maps_jobs(rerun_copy):
     shutil.copy(rerun_copy / "tests/maps/small_test.yaml", rerun_copy / "tests/maps/small_new.yaml")
     planned = _dry_run_with(rerun_copy, {"maps": {"test": ["small_test", "small_new"]}})
     assert planned["evaluate"] == 1 and planned["evaluation_summary"] == 1, planned
-    assert not {"train", "select", "learning_curve", "mlflow_init", "dataset"} & set(planned)
+    assert not {"train", "select", "learning_curve", "mlflow_init", "dataset", "probe"} & set(
+        planned
+    )
 
 
 def test_window_change_plans_advancement_and_downstream(rerun_copy):

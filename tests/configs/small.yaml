@@ -37,3 +37,6 @@ evaluation:
 travmap:  # 8 headings at 20 cm: a few seconds by the patch path
   headings: 8
   stride_px: 10
+probe:
+  maps: [small_probe]
+  seeds: [0, 1]

@@ -185,6 +185,31 @@ def _travmap(a):
     )
 
 
+def _probe(a):
+    from krocktrav import config
+    from krocktrav.use import probe
+
+    cfg = config.load(a.config)
+    probe.run(cfg, a.heightmap, a.poses, a.calibration, a.model, a.out, a.figure)
+
+
+def _probe_agreement(a):
+    from krocktrav.use import probe
+
+    probe.agreement(a.cells, a.out, a.table, a.figure)
+
+
+def _explain(a):
+    import torch
+
+    from krocktrav import config
+    from krocktrav.use import explain
+
+    torch.set_num_threads(a.threads)
+    cfg = config.load(a.config)
+    explain.run(cfg, a.model, a.test, a.patches, a.out_dir, a.samples)
+
+
 def _check_config(a):
     from krocktrav import config
 
@@ -349,6 +374,30 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--run-info", help="selected.json or metrics.json: the model's run id")
     s.add_argument("--method", choices=["auto", "one-pass", "patches"], default="auto")
     s.add_argument("--threads", type=int, default=2)
+
+    s = cmd("probe", _probe, "network against simulator on the cells of one probe map")
+    s.add_argument("--config", required=True)
+    s.add_argument("--heightmap", required=True, help="the probe map's heights .npy")
+    s.add_argument("--poses", nargs="+", required=True, help="its pose tables, one per seed")
+    s.add_argument("--calibration", required=True)
+    s.add_argument("--model", required=True, help="the selected model file")
+    s.add_argument("--out", required=True, help="per-cell table (.parquet)")
+    s.add_argument("--figure", required=True, help="heat maps PNG")
+
+    s = cmd("probe-agreement", _probe_agreement, "agreement over every probe cell")
+    s.add_argument("--cells", nargs="+", required=True, help="per-cell tables of the probe maps")
+    s.add_argument("--out", required=True, help="agreement.json")
+    s.add_argument("--table", required=True, help="the disagreeing cells (.csv)")
+    s.add_argument("--figure", required=True, help="agreement PNG")
+
+    s = cmd("explain", _explain, "Grad-CAM galleries of the selected model on the test maps")
+    s.add_argument("--config", required=True)
+    s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--model", required=True, help="the selected model file")
+    s.add_argument("--test", nargs="+", required=True, help="test_<map>.parquet files")
+    s.add_argument("--patches", nargs="+", required=True, help="their maps' patch folders")
+    s.add_argument("--out-dir", required=True, help="folder of the gallery PNGs")
+    s.add_argument("--samples", required=True, help="the samples shown (.parquet)")
     return p
 
 

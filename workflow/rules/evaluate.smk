@@ -12,7 +12,13 @@ rule evaluate:
         study=f"{R}/mlflow/study.json",
     output:
         metrics=f"{R}/evaluation/{{map}}.json",
-        figure=f"{R}/evaluation/{{map}}.png",
+        figure=report(
+            f"{R}/evaluation/{{map}}.png",
+            caption="../report/evaluation_map.rst",
+            category="5. Evaluation on the test maps",
+            subcategory="ROC, precision-recall and reliability",
+            labels={"map": "{map}"},
+        ),
         predictions=f"{R}/evaluation/{{map}}.predictions.parquet",
         bootstrap=f"{R}/evaluation/{{map}}.bootstrap.parquet",
     log:
@@ -54,10 +60,20 @@ rule evaluation_summary:
         selected=f"{R}/models/selected.json",
         study=f"{R}/mlflow/study.json",
     output:
-        summary=f"{R}/evaluation/summary.csv",
+        summary=report(
+            f"{R}/evaluation/summary.csv",
+            caption="../report/evaluation_summary.rst",
+            category="5. Evaluation on the test maps",
+            subcategory="summary",
+        ),
         models=f"{R}/evaluation/models.csv",
         curve=f"{R}/evaluation/learning_curve.csv",
-        curve_png=f"{R}/evaluation/learning_curve.png",
+        curve_png=report(
+            f"{R}/evaluation/learning_curve.png",
+            caption="../report/learning_curve.rst",
+            category="4. Learning",
+            subcategory="learning curve",
+        ),
         json=f"{R}/evaluation/summary.json",
     log:
         f"{R}/logs/evaluation_summary.log",

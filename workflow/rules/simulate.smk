@@ -22,7 +22,7 @@ rule simulate:
         mem_mb=1500,
         runtime=20,
     params:
-        cfg=cfg("simulation", "robot"),
+        cfg=lambda w: sim_cfg(w.map),
         # The map's own spawn strategy (spec field), else the config's.
         spawn=lambda w: MAPS[w.map].spawn or config["simulation"]["spawn"],
     shell:

@@ -79,7 +79,12 @@ rule select:
     output:
         selected=f"{R}/models/selected.json",
         model=f"{R}/models/selected/model.pt",
-        table=f"{R}/models/sweep.csv",
+        table=report(
+            f"{R}/models/sweep.csv",
+            caption="../report/sweep.rst",
+            category="4. Learning",
+            subcategory="sweep",
+        ),
     log:
         f"{R}/logs/select.log",
     group:

@@ -10,9 +10,27 @@ rule travmap:
         minimum=f"{R}/travmap/{{map}}/min.npy",
         mean=f"{R}/travmap/{{map}}/mean.npy",
         sidecar=f"{R}/travmap/{{map}}/travmap.json",
-        min_png=f"{R}/travmap/{{map}}/min.png",
-        headings_png=f"{R}/travmap/{{map}}/headings.png",
-        view3d=f"{R}/travmap/{{map}}/view3d.png",
+        min_png=report(
+            f"{R}/travmap/{{map}}/min.png",
+            caption="../report/travmap_min.rst",
+            category="8. Traversability maps",
+            subcategory="minimum over headings",
+            labels={"map": "{map}"},
+        ),
+        headings_png=report(
+            f"{R}/travmap/{{map}}/headings.png",
+            caption="../report/travmap_headings.rst",
+            category="8. Traversability maps",
+            subcategory="8 headings",
+            labels={"map": "{map}"},
+        ),
+        view3d=report(
+            f"{R}/travmap/{{map}}/view3d.png",
+            caption="../report/travmap_3d.rst",
+            category="8. Traversability maps",
+            subcategory="3-D view",
+            labels={"map": "{map}"},
+        ),
     log:
         f"{R}/logs/travmap/{{map}}.log",
     benchmark:

@@ -286,3 +286,45 @@ properties:
       threads: {type: integer, minimum: 1, default: 1, description: "CPU threads per evaluation job (one job per test map)"}
       bootstrap: {type: integer, minimum: 50, default: 1000, description: "resamples of whole runs for the 95% intervals"}
       threshold: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "calibrated probability above which a patch is called traversable (accuracy, precision, recall, F1, confusion matrix)"}
+  probe:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      The simulator against the network on hand-made terrain (docs/explain.md): maps of
+      the probe family lay out cells, each one obstacle at a known distance ahead of a known
+      start pose; the simulator walks each cell and the model predicts it
+    properties:
+      maps:
+        type: array
+        items: {type: string}
+        default: ["probe_*"]
+        description: glob patterns over map names (maps of family probe); [] runs no probe
+      seeds:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 1
+        uniqueItems: true
+        default: [0, 1, 2]
+        description: one simulation job per probe map and seed, walking every cell once; episodes per cell = the number of seeds
+      episode_s:
+        type: number
+        exclusiveMinimum: 0
+        default: 5.0
+        description: simulated seconds per probe episode; must reach the end of the window that starts at the steady start
+      jitter_m: {type: number, minimum: 0, default: 0.02, description: seeded uniform jitter of each spawn's x and y (m)}
+      jitter_deg: {type: number, minimum: 0, default: 3.0, description: seeded uniform jitter of each spawn's yaw (deg)}
+  explain:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Grad-CAM galleries of the selected model on the test maps (docs/explain.md)
+    properties:
+      per_group: {type: integer, minimum: 1, default: 12, description: samples shown per group (confident traversable, confident not traversable, false positives, false negatives)}
+      confident:
+        type: number
+        exclusiveMinimum: 0.5
+        exclusiveMaximum: 1
+        default: 0.9
+        description: a correct prediction is confident when its probability is at least this (traversable) or at most 1 - this (not traversable)
+      seed: {type: integer, minimum: 0, default: 0, description: seeds which samples each group shows}
