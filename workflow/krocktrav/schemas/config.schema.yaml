@@ -158,3 +158,84 @@ properties:
         type: [string, "null"]
         default: null
         description: null = a SQLite store at <results>/mlflow.db
+  plan:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: planning on the oriented traversability maps and walking the plans in the simulator (docs/planning.md)
+    properties:
+      maps:
+        type: array
+        items: {type: string}
+        default: ["*"]
+        description: glob patterns over the test maps (maps.test) to plan and walk on
+      methods:
+        type: array
+        items: {enum: [network, straight, terrain, truth]}
+        minItems: 1
+        uniqueItems: true
+        default: [network, straight, terrain]
+        description: "network: plan on the model's oriented maps; straight: walk the straight line; terrain: plan on a slope and step cost from the heightmap (no learning); truth: plan on maps measured in the simulator (costly: plan.truth)"
+      pairs_per_map: {type: integer, minimum: 1, default: 2, description: seeded start/goal pairs per map}
+      seed: {type: integer, minimum: 0, default: 0, description: seeds the start/goal pairs (with the map name)}
+      min_distance_m: {type: number, exclusiveMinimum: 0, default: 3.0, description: shortest straight-line distance between a pair's start and goal}
+      max_distance_m: {type: number, exclusiveMinimum: 0, default: 6.0, description: longest straight-line distance between a pair's start and goal}
+      edge_margin_m: {type: number, minimum: 0, default: 1.0, description: starts and goals lie at least this far inside the map's edge}
+      hard_below:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 0.5
+        description: a pair's straight line must cross ground whose terrain-only probability (plan.terrain) is below this (hard ground); starts and goals lie on ground at or above 1 - hard_below
+      tolerance_m: {type: number, exclusiveMinimum: 0, default: 0.3, description: a trial reaches the goal when the pose is this close to it; the planner's goal region has the same radius}
+      time_limit_s: {type: number, exclusiveMinimum: 0, default: 60.0, description: simulated seconds of walking per trial (after settling)}
+      stuck_s: {type: number, exclusiveMinimum: 0, default: 5.0, description: a trial is stuck when the pose moved less than stuck_m over this many simulated seconds}
+      stuck_m: {type: number, exclusiveMinimum: 0, default: 0.15}
+      lookahead_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: pure pursuit look-ahead along the path}
+      turn_radius_m:
+        type: number
+        exclusiveMinimum: 0
+        default: 2.5
+        description: "tightest arc the planner uses (measured on flat ground: 1.8-2.1 m at the gait's largest stride difference, benchmarks/robot_turning.py)"
+      step_m: {type: number, exclusiveMinimum: 0, default: 0.5, description: length of the planner's motion primitives (straight and arcs)}
+      cost:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "edge cost = length x (length + risk x (-log p)), summed along the edge; p the calibrated probability"
+        properties:
+          length: {type: number, minimum: 0, default: 1.0, description: cost per metre}
+          risk: {type: number, minimum: 0, default: 1.5, description: "cost per metre per unit of -log p: 1.5 counts one independent window per 0.67 m (the flat-ground advancement over 2 s)"}
+          floor: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.001, description: probabilities below this count as this (keeps costs finite; unknown pixels stay forbidden)}
+      terrain:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the terrain-only baseline's probability, 1 below the easy limit falling linearly to 0 at the hard limit, the smaller of slope and step (limits measured in robots/krock/README.md)
+        properties:
+          slope_deg:
+            type: array
+            items: {type: number, minimum: 0, maximum: 90}
+            minItems: 2
+            maxItems: 2
+            default: [10.0, 15.0]
+            description: slope (of the surface smoothed over step_window_m) crossed / not crossed
+          step_m:
+            type: array
+            items: {type: number, minimum: 0}
+            minItems: 2
+            maxItems: 2
+            default: [0.05, 0.08]
+            description: step height (height range within step_window_m) crossed / not crossed
+          step_window_m: {type: number, exclusiveMinimum: 0, default: 0.1, description: baseline of the slope and step measures}
+          footprint_m: {type: number, exclusiveMinimum: 0, default: 0.53, description: worst slope and step over a disc of this diameter around the pose (the measured body length)}
+      truth:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "maps measured in the simulator (method truth): at every stride_m and each of `headings` headings Krock is dropped and walks for advancement.window_s; probability 1 if it advanced more than the patches' threshold, else 0"
+        properties:
+          stride_m: {type: number, exclusiveMinimum: 0, default: 0.5}
+          headings: {type: integer, minimum: 1, default: 8}
+      figure_pair: {type: integer, minimum: 0, default: 0, description: the pair drawn in the GIF of a walk (network method, first plan map)}
+      gif_fps: {type: number, exclusiveMinimum: 0, maximum: 25, default: 4.0, description: frames per simulated second of the GIF}

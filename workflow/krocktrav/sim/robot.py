@@ -358,6 +358,18 @@ class Krock:
             if walk:
                 self._walk_steps += 1
 
+    def set_heading(self, yaw: float) -> None:
+        """Change the heading the controller steers to while walking (path following).
+
+        The PI state is kept: its integral holds the gait's steady left/right bias, which a
+        new target does not change. The gait turns by lengthening one side's strides (at
+        most TURN_MAX), so a large change is an arc, never a turn in place."""
+        self._yaw0 = float(yaw)
+
+    @property
+    def heading_target(self) -> float:
+        return self._yaw0
+
     @property
     def t(self) -> float:
         """Gait clock (s): simulated walking time since the last reset."""

@@ -9,19 +9,15 @@ clock that lays the episodes end to end. See docs/formats.md for the file layout
 from __future__ import annotations
 
 import ctypes
-import json
 import logging
-import subprocess
 import zlib
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import numpy as np
 
-from krocktrav import __version__
 from krocktrav.errors import KrockError
 from krocktrav.io import atomic_path
-from krocktrav.sim.topics import JOINT_SCHEMA, JOINT_TOPIC, POSE_TOPIC
+from krocktrav.sim.runlog import RunLog, code_version
 from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)
@@ -96,21 +92,7 @@ def spawn_poses(
     return np.stack([x, y, yaw], axis=1)
 
 
-def _code_version() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "describe", "--always", "--dirty"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).parent,
-            timeout=5,
-        )
-        return f"{__version__}+{out.stdout.strip()}" if out.returncode == 0 else __version__
-    except (OSError, subprocess.SubprocessError):
-        return __version__
-
-
-def _malloc_for_big_allocations() -> None:
+def malloc_for_big_allocations() -> None:
     """Keep glibc from returning memory to the OS between PyBullet's large allocations:
     building a heightfield shape page-faults and zeroes fresh memory (0.99 -> 0.69 s)."""
     try:
@@ -123,17 +105,13 @@ def _malloc_for_big_allocations() -> None:
 
 def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: str) -> None:
     """Simulate `episodes_per_job` episodes of one map and seed; write one MCAP atomically."""
-    import foxglove
     import pybullet
-    from foxglove.channels import PoseInFrameChannel
-    from foxglove.mcap import MCAPWriteOptions
-    from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
     from pybullet_utils.bullet_client import BulletClient
 
     from krocktrav.sim import robot
     from krocktrav.world.heightfield import add_heightfield
 
-    _malloc_for_big_allocations()
+    malloc_for_big_allocations()
     sim, rcfg = cfg["simulation"], cfg["robot"]
     hm = Heightmap.load(heightmap_path)
     rng = job_rng(map_name, seed)
@@ -161,25 +139,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
 
     episodes: list[Episode] = []
     with atomic_path(out_mcap) as tmp:
-        ctx = foxglove.Context()
-        writer = foxglove.open_mcap(
-            str(tmp),
-            allow_overwrite=True,
-            context=ctx,
-            # One compression thread: same bytes every time.
-            writer_options=MCAPWriteOptions(compression_threads=0),
-        )
-        pose_ch = PoseInFrameChannel(POSE_TOPIC, context=ctx)
-        joint_ch = foxglove.Channel(
-            JOINT_TOPIC,
-            schema=foxglove.Schema(
-                name="krocktrav.JointState",
-                encoding="jsonschema",
-                data=json.dumps(JOINT_SCHEMA).encode(),
-            ),
-            message_encoding="json",
-            context=ctx,
-        )
+        runlog = RunLog(tmp)
         names = list(krock.joint_names)
         xmin, xmax, ymin, ymax = hm.bounds
         margin, max_tilt = sim["edge_margin_m"], sim["max_tilt_rad"]
@@ -191,28 +151,7 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                 if k > 0:
                     (krock.hold if k <= n_settle else krock.step)(dt)
                 t_ns = episode.start_ns + k * ns_per_step
-                pos, quat, tilt = krock.pose_floats()
-                pose_ch.log(
-                    PoseInFrame(
-                        timestamp=Timestamp(sec=t_ns // 1_000_000_000, nsec=t_ns % 1_000_000_000),
-                        frame_id="world",
-                        pose=Pose(
-                            position=Vector3(x=pos[0], y=pos[1], z=pos[2]),
-                            orientation=Quaternion(x=quat[0], y=quat[1], z=quat[2], w=quat[3]),
-                        ),
-                    ),
-                    log_time=t_ns,
-                )
-                jp, jv = krock.joint_lists()
-                # %-formatting: the values json.dumps(round(v, 6)) would give, 4x cheaper
-                # (the fastest of the formatting options measured; hence the noqa).
-                msg = '{"episode":%d,"t":%r,"position":[%s],"velocity":[%s]}' % (  # noqa: UP031
-                    ep,
-                    k * dt,
-                    ",".join(["%.6f" % v for v in jp]),  # noqa: UP031
-                    ",".join(["%.5f" % v for v in jv]),  # noqa: UP031
-                )
-                joint_ch.log(msg.encode(), log_time=t_ns)
+                pos, _, tilt = runlog.state(krock, ep, k * dt, t_ns)
                 episode.end_s = k * dt
                 # Tilt of the body's up axis from world z: a fall in pitch or in roll.
                 if tilt > max_tilt:
@@ -232,16 +171,14 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
                 episode.end_s,
             )
 
-        def meta(name: str, obj) -> None:
-            writer.write_metadata(name, {"json": json.dumps(obj, sort_keys=True)})
-
+        meta = runlog.meta
         meta(
             "job",
             {
                 "map": map_name,
                 "seed": seed,
                 "heightmap": hm.describe(),
-                "code_version": _code_version(),
+                "code_version": code_version(),
                 "pose_rate_hz": sim["pose_rate_hz"],
                 "episode_s": sim["episode_s"],
                 "settle_s": sim["settle_s"],
@@ -260,5 +197,5 @@ def run_job(cfg: dict, map_name: str, heightmap_path: str, seed: int, out_mcap: 
         )
         meta("physics", physics)
         meta("episodes", [asdict(e) for e in episodes])
-        writer.close()
+        runlog.close()
     client.disconnect()
