@@ -15,9 +15,18 @@ from pybullet_utils.bullet_client import BulletClient
 
 from krocktrav import config
 from krocktrav.data.poses import read_mcap
+from krocktrav.errors import DataError
 from krocktrav.io import read_json, write_json
 from krocktrav.sim import robot
 from krocktrav.sim.walk import PurePursuit, run_trials, walk
+from krocktrav.use.plan import (
+    OrientedMaps,
+    build_lattice,
+    load_oriented_maps,
+    plan_path,
+    save_oriented_maps,
+)
+from krocktrav.use.terrain_cost import terrain_maps, terrain_probability
 from krocktrav.world.heightfield import add_heightfield
 from krocktrav.world.heightmap import Heightmap
 
@@ -159,3 +168,201 @@ def test_trials_are_logged_to_mcap_like_every_run(tmp_path):
     assert math.hypot(end.x - 1.5, end.y - 0.5) <= cfg["plan"]["tolerance_m"]
     out = read_json(tmp_path / "a.json")
     assert out["trials"][1]["outcome"] == "no_path" and out["trials"][1]["time_s"] is None
+
+
+# ------------------------------------------------------------------------ planner
+
+
+def _wall_map(gap=(2.0, 3.5), res=0.02) -> Heightmap:
+    """18 x 12 m (origin (-3, 2)), a 40 cm wall across x = 6..6.2 m with a gap in y."""
+    nx, ny = int(round(18 / res)) + 1, int(round(12 / res)) + 1
+    h = np.zeros((ny, nx), np.float32)
+    x = -3 + np.arange(nx) * res
+    y = 2 + np.arange(ny) * res
+    wall = (x >= 6.0) & (x <= 6.2)
+    h[:, wall] = 0.4
+    if gap is not None:
+        h[(y >= 2 + gap[0]) & (y <= 2 + gap[1])][:, wall] = 0.0
+        rows = (y >= 2 + gap[0]) & (y <= 2 + gap[1])
+        h[np.ix_(rows, wall)] = 0.0
+    return Heightmap(h, res, (-3.0, 2.0))
+
+
+def _synthetic_maps(hm: Heightmap, stride: int = 5, k: int = 16, reach: float = 0.6):
+    """Oriented maps without a model: 0.05 where the strip ahead of the pose (reach m
+    long, 0.4 m wide) touches ground over 5 cm, else 0.95; unknown where it leaves the
+    map."""
+    res = hm.resolution
+    rows, cols = np.arange(0, hm.shape[0], stride), np.arange(0, hm.shape[1], stride)
+    xs, ys = hm.origin[0] + cols * res, hm.origin[1] + rows * res
+    X, Y = np.meshgrid(xs, ys)
+    s, lat = np.meshgrid(np.linspace(0, reach, 13), np.linspace(-0.2, 0.2, 5))
+    high = hm.heights > 0.05
+    probs = np.empty((k, len(ys), len(xs)), np.float32)
+    for kk in range(k):
+        th = 2 * np.pi * kk / k
+        c = np.rint(
+            (X[..., None] + (s * np.cos(th) - lat * np.sin(th)).ravel() - hm.origin[0]) / res
+        )
+        r = np.rint(
+            (Y[..., None] + (s * np.sin(th) + lat * np.cos(th)).ravel() - hm.origin[1]) / res
+        )
+        off = ((c < 0) | (c >= hm.shape[1]) | (r < 0) | (r >= hm.shape[0])).any(-1)
+        ci = np.clip(c, 0, hm.shape[1] - 1).astype(int)
+        ri = np.clip(r, 0, hm.shape[0] - 1).astype(int)
+        p = np.where(high[ri, ci].any(-1), 0.05, 0.95).astype(np.float32)
+        p[off] = np.nan
+        probs[kk] = p
+    return OrientedMaps(probs, 2 * np.pi * np.arange(k) / k, xs, ys)
+
+
+@pytest.fixture(scope="module")
+def gap_world():
+    hm = _wall_map()
+    return hm, _synthetic_maps(hm)
+
+
+def _max_curvature(waypoints) -> float:
+    w = np.asarray(waypoints)
+    ds = np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1)
+    dyaw = np.abs((np.diff(w[:, 2]) + np.pi) % (2 * np.pi) - np.pi)
+    ok = ds > 1e-6
+    return float((dyaw[ok] / ds[ok]).max())
+
+
+def test_plan_goes_through_the_gap_within_the_turning_radius(gap_world):
+    hm, maps = gap_world
+    pc = _cfg()["plan"]
+    lat = build_lattice(maps, pc)
+    start, goal = (1.0, 8.0, 0.0), (11.0, 8.0)
+    res = plan_path(lat, start, goal, pc)
+    assert res.status == "path", res.reason
+    w = np.array(res.waypoints)
+    assert w[0, :2] == pytest.approx(start[:2]) and w[-1, :2] == pytest.approx(goal)
+    at_wall = w[(w[:, 0] > 5.9) & (w[:, 0] < 6.3)]
+    assert len(at_wall) and ((at_wall[:, 1] > 4.0) & (at_wall[:, 1] < 5.5)).all()
+    assert res.min_probability == pytest.approx(0.95)
+    assert res.length_m > math.dist(start[:2], goal) + 0.5  # a detour
+    assert res.path_probability == pytest.approx(0.95 ** (res.length_m * 1.5), rel=0.05)
+    # Arcs no tighter than the configured radius (the rounding to the grid aside).
+    assert _max_curvature(res.waypoints) <= 1.0 / pc["turn_radius_m"] * 1.25
+    # Without the gap the only way is through the wall (p = 0.05): a path, at a cost.
+    walled = build_lattice(_synthetic_maps(_wall_map(gap=None)), pc)
+    blocked = plan_path(walled, start, goal, pc)
+    assert blocked.status == "path" and blocked.min_probability == pytest.approx(0.05)
+    assert blocked.cost > res.cost and blocked.path_probability < 0.1
+
+
+def test_turning_radius_shapes_a_u_turn():
+    """Facing away from the goal on open ground: the path loops with the gait's radius."""
+    hm = Heightmap(np.zeros((301, 451), np.float32), 0.04, (0.0, 0.0))  # 18 x 12 m
+    maps = _synthetic_maps(hm, stride=3)
+    pc = _cfg()["plan"]
+    lat = build_lattice(maps, pc)
+    res = plan_path(lat, (9.0, 6.0, math.pi), (12.0, 6.0), pc)
+    assert res.status == "path"
+    w = np.array(res.waypoints)
+    # Turning round takes a loop at least about 2 radii wide.
+    assert np.ptp(w[:, 1]) >= 2 * pc["turn_radius_m"] * 0.9
+    assert _max_curvature(res.waypoints) <= 1.0 / pc["turn_radius_m"] * 1.25
+    # With a tighter radius the loop is smaller.
+    tight = plan_path(
+        build_lattice(maps, {**pc, "turn_radius_m": 1.0}), (9.0, 6.0, math.pi), (12.0, 6.0), pc
+    )
+    assert tight.status == "path" and tight.length_m < res.length_m
+
+
+def test_no_path_is_an_answer(gap_world):
+    hm, maps = gap_world
+    pc = _cfg()["plan"]
+    probs = maps.probs.copy()
+    col = np.searchsorted(maps.xs, 6.0)
+    probs[:, :, col - 2 : col + 2] = np.nan  # unknown band across the map
+    cut = OrientedMaps(probs, maps.headings_rad, maps.xs, maps.ys)
+    lat = build_lattice(cut, pc)
+    res = plan_path(lat, (1.0, 8.0, 0.0), (11.0, 8.0), pc)
+    assert res.status == "no path" and "reaches the goal" in res.reason
+    assert res.waypoints == [] and res.length_m is None
+    assert "unknown" in plan_path(lat, (6.0, 8.0, 0.0), (11.0, 8.0), pc).reason
+    assert "off the maps' grid" in plan_path(lat, (1.0, 8.0, 0.0), (40.0, 8.0), pc).reason
+
+
+def test_edge_cost_is_length_and_log_probability():
+    k, ny, nx = 8, 20, 30
+    for p in (0.9, 0.5, 1e-6):
+        maps = OrientedMaps(
+            np.full((k, ny, nx), p, np.float32),
+            2 * np.pi * np.arange(k) / k,
+            np.arange(nx) * 0.1,
+            np.arange(ny) * 0.1,
+        )
+        pc = _cfg()["plan"]
+        lat = build_lattice(maps, pc)
+        src = int(lat.node(0, 10, 5))
+        row = lat.graph.getrow(src)
+        straight = int(lat.node(0, 10, 10))  # 0.5 m ahead at heading 0
+        cost = row.toarray()[0, straight]
+        c = pc["cost"]
+        nlog = -math.log(max(p, c["floor"]))
+        assert cost == pytest.approx(
+            0.5 * (c["length"] + c["failure_m"] * c["windows_per_m"] * nlog), rel=1e-5
+        )
+        # Three moves from every state whose moves stay on the grid; none off it.
+        assert row.nnz == 3
+        assert lat.graph.getrow(int(lat.node(0, 10, nx - 2))).nnz == 0
+
+
+def test_oriented_maps_files_round_trip(tmp_path, gap_world):
+    _, maps = gap_world
+    save_oriented_maps(maps, tmp_path, map="gap", method="synthetic")
+    back = load_oriented_maps(tmp_path / "headings.npy", tmp_path / "travmap.json")
+    assert np.array_equal(back.probs, maps.probs, equal_nan=True)
+    assert np.allclose(back.xs, maps.xs) and np.allclose(back.ys, maps.ys)
+    assert back.info["map"] == "gap"
+    assert np.array_equal(np.load(tmp_path / "min.npy"), maps.probs.min(0), equal_nan=True)
+    bad = read_json(tmp_path / "travmap.json")
+    del bad["origin_m"]
+    write_json(tmp_path / "bad.json", bad)
+    with pytest.raises(DataError, match="bad.json.*origin_m"):
+        load_oriented_maps(tmp_path / "headings.npy", tmp_path / "bad.json")
+    with pytest.raises(DataError, match="headings must be 2 pi k / K"):
+        OrientedMaps(maps.probs, maps.headings_rad + 0.1, maps.xs, maps.ys)
+
+
+def test_terrain_only_probability_follows_the_measured_limits():
+    res = 0.02
+    n = 301
+    x = np.arange(n) * res
+    h = np.zeros((n, n), np.float32)
+    h[:, 150:] = (x[150:] - x[150]) * math.tan(math.radians(20))  # 20 deg slope, right half
+    h[:100, 60:] = np.where(np.arange(60, n) >= 90, 0.10, 0.0)[None, :] + h[:100, 60:]  # 10 cm step
+    h[200:, 60:] += np.where(np.arange(60, n) >= 90, 0.03, 0.0)[None, :]  # 3 cm step
+    hm = Heightmap(h, res, (0.0, 0.0))
+    tc = _cfg()["plan"]["terrain"]
+    p = terrain_probability(hm, tc)
+    assert np.isnan(p[:, :5]).all() and np.isnan(p[-5:, :]).all()  # footprint off the map
+    assert p[150, 30] == 1.0  # flat
+    assert p[150, 250] == 0.0  # 20 deg
+    assert p[50, 90] == 0.0  # next to a 10 cm step
+    assert p[250, 90] == 1.0  # a 3 cm step is crossed
+    om = terrain_maps(hm, tc, stride_px=5, headings=8)
+    assert om.probs.shape == (8, 61, 61)
+    assert np.array_equal(om.probs[3], p[::5, ::5], equal_nan=True)
+
+
+def test_the_plan_walks_through_the_gap_where_the_line_stops(gap_world):
+    """The loop closed in real physics: the planned path reaches the goal; the straight
+    line runs into the 40 cm wall."""
+    hm, maps = gap_world
+    cfg = _cfg(time_limit_s=50.0)
+    pc = cfg["plan"]
+    start, goal = (1.0, 8.0, 0.0), (11.0, 8.0)
+    planned = plan_path(build_lattice(maps, pc), start, goal, pc)
+    c, k = _sim(hm)
+    res = walk(k, None, hm, np.array(planned.waypoints)[:, :2], goal, cfg)
+    line = walk(k, None, hm, np.array([start[:2], goal]), goal, cfg)
+    c.disconnect()
+    assert res["outcome"] == "reached", res
+    assert res["max_deviation_m"] < 0.5
+    assert line["outcome"] in ("stuck", "flipped"), line
+    assert line["final_distance_m"] > 4.0

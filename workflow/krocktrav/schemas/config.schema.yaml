@@ -180,13 +180,29 @@ properties:
       seed: {type: integer, minimum: 0, default: 0, description: seeds the start/goal pairs (with the map name)}
       min_distance_m: {type: number, exclusiveMinimum: 0, default: 3.0, description: shortest straight-line distance between a pair's start and goal}
       max_distance_m: {type: number, exclusiveMinimum: 0, default: 6.0, description: longest straight-line distance between a pair's start and goal}
-      edge_margin_m: {type: number, minimum: 0, default: 1.0, description: starts and goals lie at least this far inside the map's edge}
+      edge_margin_m: {type: number, minimum: 0, default: 1.5, description: "starts and goals lie at least this far inside the map's edge (the model's patch reaches about 1.4 m from the pose: closer, some headings are unknown)"}
       hard_below:
         type: number
         exclusiveMinimum: 0
         maximum: 1
         default: 0.5
-        description: a pair's straight line must cross ground whose terrain-only probability (plan.terrain) is below this (hard ground); starts and goals lie on ground at or above 1 - hard_below
+        description: a pair's straight line must cross ground whose terrain-only probability (plan.terrain) is below this (hard ground)
+      easy_above:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.9
+        description: starts and goals lie on ground whose terrain-only probability is at least this
+      stride_px:
+        type: integer
+        minimum: 1
+        default: 5
+        description: grid of the maps the plan stage makes itself (terrain, truth), in map samples; keep it equal to the traversability maps' stride so that every method plans on the same lattice
+      headings:
+        type: integer
+        minimum: 4
+        default: 32
+        description: headings 2 pi k / K of the maps the plan stage makes itself (terrain, truth); keep it equal to the traversability maps'
       tolerance_m: {type: number, exclusiveMinimum: 0, default: 0.3, description: a trial reaches the goal when the pose is this close to it; the planner's goal region has the same radius}
       time_limit_s: {type: number, exclusiveMinimum: 0, default: 60.0, description: simulated seconds of walking per trial (after settling)}
       stuck_s: {type: number, exclusiveMinimum: 0, default: 5.0, description: a trial is stuck when the pose moved less than stuck_m over this many simulated seconds}
@@ -202,10 +218,11 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: "edge cost = length x (length + risk x (-log p)), summed along the edge; p the calibrated probability"
+        description: "edge cost = sum over the edge of ds x (length + failure_m x windows_per_m x (-log p)), p the calibrated probability: metres walked plus failure_m times -log of the path's success probability"
         properties:
-          length: {type: number, minimum: 0, default: 1.0, description: cost per metre}
-          risk: {type: number, minimum: 0, default: 1.5, description: "cost per metre per unit of -log p: 1.5 counts one independent window per 0.67 m (the flat-ground advancement over 2 s)"}
+          length: {type: number, minimum: 0, default: 1.0, description: cost per metre walked}
+          failure_m: {type: number, minimum: 0, default: 20.0, description: "what a failure costs, in metres of walking: the detour worth taking to avoid a certain failure"}
+          windows_per_m: {type: number, exclusiveMinimum: 0, default: 1.5, description: "independent traversability windows per metre (1.5: one per 0.67 m, the flat-ground advancement over the 2 s window): a path's success probability is prod p^(ds x windows_per_m)"}
           floor: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.001, description: probabilities below this count as this (keeps costs finite; unknown pixels stay forbidden)}
       terrain:
         type: object
@@ -219,7 +236,7 @@ properties:
             minItems: 2
             maxItems: 2
             default: [10.0, 15.0]
-            description: slope (of the surface smoothed over step_window_m) crossed / not crossed
+            description: slope (of the surface smoothed over slope_window_m) crossed / not crossed
           step_m:
             type: array
             items: {type: number, minimum: 0}
@@ -227,7 +244,8 @@ properties:
             maxItems: 2
             default: [0.05, 0.08]
             description: step height (height range within step_window_m) crossed / not crossed
-          step_window_m: {type: number, exclusiveMinimum: 0, default: 0.1, description: baseline of the slope and step measures}
+          slope_window_m: {type: number, exclusiveMinimum: 0, default: 0.5, description: "the slope is that of the surface smoothed over a square this wide (about the body: over a few centimetres a small step is a steep slope)"}
+          step_window_m: {type: number, exclusiveMinimum: 0, default: 0.1, description: the step is the height range within a square this wide}
           footprint_m: {type: number, exclusiveMinimum: 0, default: 0.53, description: worst slope and step over a disc of this diameter around the pose (the measured body length)}
       truth:
         type: object
