@@ -16,6 +16,7 @@ include: "workflow/rules/patches.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/plan.smk"
 
 
 rule all:
@@ -26,3 +27,10 @@ rule all:
         trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
         drops=f"{R}/advancement/drops_summary.csv",
         card=f"{R}/dataset/card.json",
+
+
+# The planning benchmark (rules/plan.smk); the network method needs the traversability
+# maps (rule travmap).
+rule plan_all:
+    input:
+        PLAN_TARGETS,

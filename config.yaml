@@ -31,3 +31,6 @@ train:
   sweep:
     - {lr: 0.001}
     - {lr: 0.003}
+plan:  # the default study's small planning benchmark; configs/plan-benchmark.yaml is the real one
+  maps: [eval_walls_01, eval_bars_01, eval_holes_01, eval_rocks_01]
+  pairs_per_map: 2

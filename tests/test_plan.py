@@ -11,8 +11,10 @@ import math
 import numpy as np
 import pybullet
 import pytest
+import yaml
 from pybullet_utils.bullet_client import BulletClient
 
+from conftest import copy_project, snakemake
 from krocktrav import config
 from krocktrav.data.poses import read_mcap
 from krocktrav.errors import DataError
@@ -26,7 +28,10 @@ from krocktrav.use.plan import (
     plan_path,
     save_oriented_maps,
 )
+from krocktrav.use.plan_bench import make_pairs, summarise, wilson
+from krocktrav.use.plan_mlflow import log_summary_to_mlflow
 from krocktrav.use.terrain_cost import terrain_maps, terrain_probability
+from krocktrav.use.truth_maps import measure, to_grid
 from krocktrav.world.heightfield import add_heightfield
 from krocktrav.world.heightmap import Heightmap
 
@@ -366,3 +371,160 @@ def test_the_plan_walks_through_the_gap_where_the_line_stops(gap_world):
     assert res["max_deviation_m"] < 0.5
     assert line["outcome"] in ("stuck", "flipped"), line
     assert line["final_distance_m"] > 4.0
+
+
+def test_truth_maps_measure_the_wall_in_the_simulator():
+    """Ground-truth maps: Krock dropped at each coarse pose walks the label window; in
+    front of a 40 cm wall it does not advance, facing away it does."""
+    h = np.zeros((51, 201), np.float32)  # 4 x 1 m, wall across x = 2.0..2.08 m
+    h[:, 100:105] = 0.4
+    hm = Heightmap(h, 0.02, (0.0, 0.0))
+    cfg = _cfg(truth={"stride_m": 0.5, "headings": 2})
+    coarse = measure(cfg, hm, threshold_m=0.2)
+    assert coarse.probs.shape == (2, 3, 9)
+    east, west = coarse.probs[0, 1], coarse.probs[1, 1]  # y = 0.5 m; x = 0, 0.5 .. 4
+    assert np.isnan(coarse.probs[:, [0, 2]]).all()  # the body would leave the map
+    assert east[1] == 1.0 and east[3] == 0.0  # x = 0.5: room to walk; 1.5: the wall
+    assert west[7] == 1.0 and np.isnan(west[:3]).all()  # facing away; off the map
+    fine = to_grid(coarse, hm, stride_px=5, headings=4)
+    assert fine.probs.shape == (4, 11, 41)
+    # Nearest heading and pose: heading 0 of the fine grid at x = 1.5 m is the coarse one.
+    assert fine.probs[0, 5, 15] == coarse.probs[0, 1, 3]
+
+
+# ------------------------------------------------------------------------ benchmark
+
+
+def test_pairs_are_seeded_and_cross_hard_ground(gap_world):
+    hm, _ = gap_world
+    pc = _cfg(pairs_per_map=6)["plan"]
+    a = make_pairs(hm, "gap", pc)
+    assert a == make_pairs(hm, "gap", pc)  # seeded
+    assert a != make_pairs(hm, "gap", {**pc, "seed": 1})
+    assert make_pairs(hm, "other", pc)["pairs"] != a["pairs"]  # the map name seeds too
+    assert a["found"] == 6
+    p = terrain_probability(hm, pc["terrain"])
+    xmin, xmax, ymin, ymax = hm.bounds
+    for pr in a["pairs"]:
+        (sx, sy, yaw), (gx, gy) = pr["start"], pr["goal"]
+        assert pc["min_distance_m"] <= math.dist((sx, sy), (gx, gy)) <= pc["max_distance_m"]
+        assert yaw == pytest.approx(math.atan2(gy - sy, gx - sx))
+        for x, y in ((sx, sy), (gx, gy)):
+            assert min(x - xmin, xmax - x, y - ymin, ymax - y) >= pc["edge_margin_m"]
+            c, r = hm.to_pixel(x, y)
+            assert p[int(round(float(r))), int(round(float(c)))] >= pc["easy_above"]
+        # The line crosses the wall (x = 6..6.2 m) outside the gap: hard ground.
+        assert pr["line_min_terrain_probability"] < pc["hard_below"]
+        assert min(sx, gx) < 6.0 < max(sx, gx)
+    flat = Heightmap(np.zeros((301, 301), np.float32), 0.02)
+    none = make_pairs(flat, "flat", pc)
+    assert none["found"] == 0 and none["requested"] == 6 and none["pairs"] == []
+
+
+def _trials_file(tmp_path, method, outcomes, times=None):
+    trials = [
+        {"pair": i, "outcome": o, "time_s": (times or [10.0] * len(outcomes))[i], "walked_m": 3.0}
+        for i, o in enumerate(outcomes)
+    ]
+    p = tmp_path / f"{method}.json"
+    write_json(p, {"map": "m1", "method": method, "trials": trials})
+    return str(p)
+
+
+def test_summary_rates_intervals_and_mlflow(tmp_path):
+    files = [
+        _trials_file(tmp_path, "network", ["reached"] * 8 + ["stuck", "flipped"]),
+        _trials_file(tmp_path, "terrain", ["reached"] * 5 + ["stuck"] * 4 + ["no_path"]),
+        _trials_file(tmp_path, "straight", ["reached"] * 2 + ["stuck"] * 8),
+    ]
+    s = summarise(files, str(tmp_path / "s.json"), str(tmp_path / "s.csv"))
+    rows = {(r["method"], r["map"]): r for r in s["rows"]}
+    net = rows[("network", "all")]
+    assert net["success"] == 0.8 and (net["stuck"], net["flipped"]) == (1, 1)
+    # Wilson 95 % interval of 8 / 10 (textbook value 0.490 .. 0.943).
+    assert net["success_lo"] == pytest.approx(0.4902, abs=1e-3)
+    assert net["success_hi"] == pytest.approx(0.9433, abs=1e-3)
+    assert rows[("terrain", "m1")]["no_path"] == 1
+    assert wilson(0, 0) == (None, None)
+    gap = s["paired_success_gap"]["network-terrain"]
+    assert gap["gap"] == pytest.approx(0.3) and gap["gap_lo"] <= 0.3 <= gap["gap_hi"]
+    assert s["paired_success_gap"]["network-straight"]["gap"] == pytest.approx(0.6)
+    csv_text = (tmp_path / "s.csv").read_text().splitlines()
+    assert csv_text[0].startswith("method,map,trials,reached,success")
+    assert len(csv_text) == 1 + 6
+
+    import mlflow
+
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    client = mlflow.MlflowClient(tracking_uri=uri)
+    exp = client.create_experiment("plan-test", artifact_location=str(tmp_path / "artifacts"))
+    run = client.create_run(exp)
+    logged = log_summary_to_mlflow(str(tmp_path / "s.json"), uri, run.info.run_id)
+    got = client.get_run(run.info.run_id).data.metrics
+    assert got["plan_success_network"] == pytest.approx(0.8)
+    assert got["plan_success_straight_m1"] == pytest.approx(0.2)
+    assert got["plan_gap_network_vs_terrain"] == pytest.approx(0.3)
+    assert set(logged) <= set(got)
+    assert client.list_artifacts(run.info.run_id, "plan")[0].path == "plan/s.json"
+
+
+def _job_counts(stdout: str) -> dict[str, int]:
+    """The 'Job stats' table of a Snakemake dry run."""
+    lines = stdout.split("Job stats:")[1].splitlines()[3:]
+    out = {}
+    for line in lines:
+        parts = line.split()
+        if len(parts) != 2 or parts[0] == "total":
+            break
+        out[parts[0]] = int(parts[1])
+    return out
+
+
+def test_plan_rules_in_real_snakemake(tmp_path):
+    """The planning stage on the small config's test map: its own jobs only (no
+    simulation campaign, no training), shadowed (every file declared), and a change of
+    the time limit reruns the trials, not the pairs or the plans."""
+    work = copy_project(tmp_path)
+    override = {
+        "results": "results/plan",
+        "shadow": "minimal",
+        "plan": {"methods": ["straight", "terrain"], "pairs_per_map": 1},
+    }
+    (work / "plan.yaml").write_text(yaml.safe_dump(override))
+    args = ["plan_all", "--cores", "2", "--configfile", "tests/configs/small.yaml", "plan.yaml"]
+    dry = snakemake(work, "-n", *args)
+    assert dry.returncode == 0, dry.stdout[-3000:] + dry.stderr[-3000:]
+    assert _job_counts(dry.stdout) == {
+        "terrain": 1,
+        "plan_pairs": 1,
+        "terrain_maps": 1,
+        "plan": 2,
+        "plan_trials": 2,
+        "plan_summary": 1,
+        "plan_figure": 1,
+        "plan_gif": 1,
+        "plan_all": 1,
+    }
+    run = snakemake(work, *args)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-5000:]
+    out = work / "results/plan/plan"
+    summary = read_json(out / "summary.json")
+    methods = {r["method"] for r in summary["rows"]}
+    assert methods == {"straight", "terrain"}
+    assert all(r["trials"] == 1 for r in summary["rows"])
+    df, meta = read_mcap(out / "small_test/terrain/trials.mcap")
+    assert meta["job"]["map"] == "small_test" and len(meta["trials"]) == 1
+    assert (out / "small_test/paths.png").stat().st_size > 10_000
+    from PIL import Image
+
+    assert Image.open(out / "walk.gif").n_frames > 5
+    override["plan"]["time_limit_s"] = 30.0
+    (work / "plan.yaml").write_text(yaml.safe_dump(override))
+    again = snakemake(work, "-n", *args)
+    assert _job_counts(again.stdout) == {
+        "plan_trials": 2,
+        "plan_summary": 1,
+        "plan_figure": 1,
+        "plan_gif": 1,
+        "plan_all": 1,
+    }

@@ -24,3 +24,10 @@ train:
   sweep:
     - {lr: 0.001}
     - {lr: 0.003}
+plan:  # small_test is 5 x 6 m: shorter pairs nearer the edge
+  maps: ["*"]
+  pairs_per_map: 2
+  min_distance_m: 2.0
+  max_distance_m: 3.5
+  edge_margin_m: 1.0
+  time_limit_s: 20.0

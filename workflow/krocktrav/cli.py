@@ -146,6 +146,74 @@ def _evaluation_summary(a):
     evaluate.summarise(a.evaluations, a.selected, a.study, a.out)
 
 
+def _plan_pairs(a):
+    from krocktrav import config
+    from krocktrav.use import plan_bench
+
+    plan_bench.write_pairs(config.load(a.config), a.map, a.heightmap, a.out)
+
+
+def _terrain_maps(a):
+    from krocktrav import config
+    from krocktrav.use.plan import save_oriented_maps
+    from krocktrav.use.terrain_cost import terrain_maps
+    from krocktrav.world.heightmap import Heightmap
+
+    pc = config.load(a.config)["plan"]
+    maps = terrain_maps(Heightmap.load(a.heightmap), pc["terrain"], pc["stride_px"], pc["headings"])
+    save_oriented_maps(maps, a.out_dir, map=a.map, method="terrain", terrain=pc["terrain"])
+
+
+def _truth_maps(a):
+    from krocktrav import config
+    from krocktrav.use import truth_maps
+
+    truth_maps.run(config.load(a.config), a.map, a.heightmap, a.calibration, a.out_dir)
+
+
+def _plan(a):
+    from krocktrav import config
+    from krocktrav.use import plan
+
+    plan.run(
+        config.load(a.config),
+        a.map,
+        a.method,
+        a.out,
+        a.pairs,
+        a.maps,
+        a.maps_info,
+        a.start,
+        a.goal,
+    )
+
+
+def _plan_trials(a):
+    from krocktrav import config
+    from krocktrav.sim import walk
+
+    walk.run_trials(config.load(a.config), a.heightmap, a.plans, a.out_mcap, a.out)
+
+
+def _plan_summary(a):
+    from krocktrav.use import plan_bench
+
+    plan_bench.summarise(a.trials, a.out, a.csv)
+
+
+def _plan_figure(a):
+    from krocktrav.use import plan_figures
+
+    plan_figures.paths_figure(a.heightmap, a.maps, a.maps_info, a.plans, a.trials, a.out)
+
+
+def _plan_gif(a):
+    from krocktrav import config
+    from krocktrav.sim import render
+
+    render.render_trial(config.load(a.config), a.heightmap, a.plans, a.pair, a.out)
+
+
 def _check_config(a):
     from krocktrav import config
 
@@ -278,6 +346,63 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--selected", required=True)
     s.add_argument("--study", required=True)
     s.add_argument("--out", required=True, help="CSV")
+
+    s = cmd("plan-pairs", _plan_pairs, "seeded start/goal pairs of one map (planning benchmark)")
+    s.add_argument("--config", required=True)
+    s.add_argument("--map", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--out", required=True, help="pairs.json")
+
+    s = cmd("terrain-maps", _terrain_maps, "terrain-only oriented maps (slope, step) of a map")
+    s.add_argument("--config", required=True)
+    s.add_argument("--map", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--out-dir", required=True)
+
+    s = cmd("truth-maps", _truth_maps, "oriented maps measured in the simulator (costly)")
+    s.add_argument("--config", required=True)
+    s.add_argument("--map", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--calibration", required=True, help="calibration.json (label threshold)")
+    s.add_argument("--out-dir", required=True)
+
+    s = cmd("plan", _plan, "plan paths on oriented traversability maps")
+    s.add_argument("--config", required=True)
+    s.add_argument("--map", required=True, help="the map's name (recorded in the output)")
+    s.add_argument("--method", required=True, choices=["network", "straight", "terrain", "truth"])
+    s.add_argument("--pairs", help="pairs.json (else --start and --goal)")
+    s.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW"))
+    s.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"))
+    s.add_argument("--maps", help="oriented maps headings.npy (not for straight)")
+    s.add_argument("--maps-info", help="their JSON sidecar (travmap.json)")
+    s.add_argument("--out", required=True, help="plans.json")
+
+    s = cmd("plan-trials", _plan_trials, "walk planned paths in PyBullet, log to MCAP")
+    s.add_argument("--config", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--plans", required=True, help="plans.json")
+    s.add_argument("--out-mcap", required=True)
+    s.add_argument("--out", required=True, help="trials.json")
+
+    s = cmd("plan-summary", _plan_summary, "success, time and length per method and map")
+    s.add_argument("--trials", nargs="+", required=True, help="trials.json files")
+    s.add_argument("--out", required=True, help="summary.json")
+    s.add_argument("--csv", required=True, help="summary.csv")
+
+    s = cmd("plan-figure", _plan_figure, "planned and walked paths over the minimum map")
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--maps", required=True, help="background oriented maps headings.npy")
+    s.add_argument("--maps-info", required=True)
+    s.add_argument("--plans", nargs="+", required=True, help="plans.json of each method")
+    s.add_argument("--trials", nargs="*", default=[], help="trials.mcap of each method")
+    s.add_argument("--out", required=True, help="PNG")
+
+    s = cmd("plan-gif", _plan_gif, "animated GIF of one planned walk (TinyRenderer)")
+    s.add_argument("--config", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--plans", required=True)
+    s.add_argument("--pair", type=int, default=0)
+    s.add_argument("--out", required=True, help="GIF")
     return p
 
 

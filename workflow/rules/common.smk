@@ -121,3 +121,62 @@ def patch_dirs(files):
 
 # Maps whose patches train a model (the validation maps when validation_by is maps).
 TRAIN_MAPS = ROLES["train"] + ROLES["validation"]
+
+
+# Planning (rules/plan.smk): the test maps planned on, the methods, and the keys each
+# rule depends on.
+PLAN = config["plan"]
+PLAN_MAPS = kdataset.match(ROLES["test"], PLAN["maps"])
+if not PLAN_MAPS:
+    raise WorkflowError(
+        f"config: key 'plan.maps': {PLAN['maps']} match no test map (maps.test: "
+        f"{ROLES['test']})"
+    )
+PLAN_METHODS = PLAN["methods"]
+# The maps drawn behind the paths, and the plan shown walking in the GIF.
+PLAN_BACKGROUND = next(
+    (m for m in ("network", "terrain", "truth") if m in PLAN_METHODS), None
+)
+PLAN_GIF_METHOD = next((m for m in PLAN_METHODS if m != "straight"), PLAN_METHODS[0])
+
+
+def plan_cfg(keys, *sections):
+    """Only the plan keys a rule uses (and whole sections), as one shell-quoted JSON
+    argument: changing the time limit does not redraw the pairs."""
+    obj = {"plan": {k: PLAN[k] for k in keys}, **{s: config[s] for s in sections}}
+    return shlex.quote(json.dumps(obj, sort_keys=True))
+
+
+PAIR_KEYS = [
+    "seed",
+    "pairs_per_map",
+    "min_distance_m",
+    "max_distance_m",
+    "edge_margin_m",
+    "hard_below",
+    "easy_above",
+    "clear_m",
+    "terrain",
+]
+TRIAL_KEYS = ["tolerance_m", "time_limit_s", "stuck_s", "stuck_m", "lookahead_m"]
+
+
+def oriented_maps(method, map_name):
+    """The oriented maps a method plans on: the network's traversability maps (rule
+    travmap, issue 13) or the ones the plan stage makes (terrain, truth)."""
+    if method == "straight":
+        return {}
+    base = (
+        f"{R}/travmap/{map_name}"
+        if method == "network"
+        else f"{R}/plan/{map_name}/{method}_maps"
+    )
+    return {"maps": f"{base}/headings.npy", "maps_info": f"{base}/travmap.json"}
+
+
+PLAN_TARGETS = (
+    [f"{R}/plan/summary.json", f"{R}/plan/summary.csv", f"{R}/plan/walk.gif"]
+    + expand(f"{R}/plan/{{map}}/paths.png", map=PLAN_MAPS)
+    if PLAN_BACKGROUND
+    else [f"{R}/plan/summary.json", f"{R}/plan/summary.csv"]
+)

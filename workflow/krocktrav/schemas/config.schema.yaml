@@ -192,7 +192,8 @@ properties:
         minimum: 0
         maximum: 1
         default: 0.9
-        description: starts and goals lie on ground whose terrain-only probability is at least this
+        description: the first and last clear_m of a pair's straight line lie on ground whose terrain-only probability is at least this
+      clear_m: {type: number, minimum: 0, default: 1.0, description: "length of easy ground after the start and before the goal along the line (room to turn: the gait cannot turn in place)"}
       stride_px:
         type: integer
         minimum: 1

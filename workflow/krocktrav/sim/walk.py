@@ -34,6 +34,7 @@ from krocktrav.world.heightmap import Heightmap
 log = logging.getLogger(__name__)
 
 OUTCOMES = ("reached", "flipped", "left_map", "stuck", "timeout", "no_path")
+TRIAL_KEYS = ("tolerance_m", "time_limit_s", "stuck_s", "stuck_m", "lookahead_m")
 
 
 class PurePursuit:
@@ -250,13 +251,13 @@ def run_trials(cfg: dict, heightmap_path: str, plans_path: str, out_mcap: str, o
         job = {
             "map": plans["map"],
             "method": plans["method"],
-            "seed": int(cfg["plan"]["seed"]),
+            "seed": int(plans.get("seed", 0)),
             "heightmap": hm.describe(),
             "code_version": code_version(),
             "pose_rate_hz": sim["pose_rate_hz"],
             "settle_s": sim["settle_s"],
             "drop_height_m": sim["drop_height_m"],
-            "plan": cfg["plan"],
+            "plan": {k: cfg["plan"][k] for k in TRIAL_KEYS},
         }
         runlog.meta("job", job)
         runlog.meta(

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -336,3 +336,74 @@ def straight_line(start: tuple[float, float, float], goal: tuple[float, float]) 
         waypoints=[[start[0], start[1], yaw], [goal[0], goal[1], yaw]],
         length_m=math.dist(start[:2], goal),
     )
+
+
+# ------------------------------------------------------------------------ plan files
+
+
+def plan_all(
+    plan_cfg: dict,
+    method: str,
+    queries: list[dict],
+    maps: OrientedMaps | None,
+) -> list[dict]:
+    """Plan every query ({"pair", "start": [x, y, yaw], "goal": [x, y]}) with one
+    lattice; the straight method needs no maps."""
+    lat = build_lattice(maps, plan_cfg) if method != "straight" else None
+    out = []
+    for q in queries:
+        start, goal = tuple(q["start"]), tuple(q["goal"][:2])
+        res = straight_line(start, goal) if lat is None else plan_path(lat, start, goal, plan_cfg)
+        out.append({"pair": q["pair"], "start": list(start), "goal": list(goal), **asdict(res)})
+        log.info("%s pair %s: %s %s", method, q["pair"], res.status, res.reason or "")
+    return out
+
+
+def run(
+    cfg: dict,
+    map_name: str,
+    method: str,
+    out: str,
+    pairs_path: str | None = None,
+    maps_npy: str | None = None,
+    maps_sidecar: str | None = None,
+    start: list[float] | None = None,
+    goal: list[float] | None = None,
+) -> dict:
+    """The `krocktrav plan` command: plan the pairs of a pairs file, or one start/goal
+    given on the command line; write the plan file (docs/formats.md)."""
+    import time
+
+    pc = cfg["plan"]
+    seed = None
+    if pairs_path is not None:
+        pairs_file = read_json(pairs_path)
+        if "pairs" not in pairs_file:
+            raise DataError(f"{pairs_path}: not a pairs file (no 'pairs')")
+        queries, seed = pairs_file["pairs"], pairs_file.get("seed")
+    elif start is not None and goal is not None:
+        queries = [{"pair": 0, "start": list(start), "goal": list(goal)}]
+    else:
+        raise DataError("plan: give --pairs, or --start X Y YAW and --goal X Y")
+    maps = None
+    if method != "straight":
+        if maps_npy is None or maps_sidecar is None:
+            raise DataError(f"plan: method '{method}' needs --maps and --maps-info")
+        maps = load_oriented_maps(maps_npy, maps_sidecar)
+    t0 = time.perf_counter()
+    pairs = plan_all(pc, method, queries, maps)
+    result = {
+        "map": map_name,
+        "method": method,
+        "seed": seed,
+        "maps": None if maps is None else {"file": str(maps_npy), "shape": list(maps.probs.shape)},
+        "lattice": {k: pc[k] for k in ("step_m", "turn_radius_m", "tolerance_m", "cost")},
+        "found": sum(p["status"] == "path" for p in pairs),
+        "pairs": pairs,
+    }
+    # Time goes to the log, not the file: same config, same bytes.
+    log.info(
+        "%s %s: %d pairs planned in %.2f s", map_name, method, len(pairs), time.perf_counter() - t0
+    )
+    write_json(out, result)
+    return result
