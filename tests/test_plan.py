@@ -259,22 +259,26 @@ def test_plan_goes_through_the_gap_within_the_turning_radius(gap_world):
 
 
 def test_turning_radius_shapes_a_u_turn():
-    """Facing away from the goal on open ground: the path loops with the gait's radius."""
+    """Facing away from the goal on open ground: the path loops with the gait's radius;
+    with a free start heading the robot is placed facing the goal instead."""
     hm = Heightmap(np.zeros((301, 451), np.float32), 0.04, (0.0, 0.0))  # 18 x 12 m
     maps = _synthetic_maps(hm, stride=3)
-    pc = _cfg()["plan"]
+    pc = {**_cfg()["plan"], "start_heading": "fixed"}
     lat = build_lattice(maps, pc)
-    res = plan_path(lat, (9.0, 6.0, math.pi), (12.0, 6.0), pc)
+    start, goal = (9.0, 6.0, math.pi), (12.0, 6.0)
+    res = plan_path(lat, start, goal, pc)
     assert res.status == "path"
     w = np.array(res.waypoints)
+    assert w[0, 2] == pytest.approx(math.pi)  # leaves facing away
     # Turning round takes a loop at least about 2 radii wide.
     assert np.ptp(w[:, 1]) >= 2 * pc["turn_radius_m"] * 0.9
     assert _max_curvature(res.waypoints) <= 1.0 / pc["turn_radius_m"] * 1.25
     # With a tighter radius the loop is smaller.
-    tight = plan_path(
-        build_lattice(maps, {**pc, "turn_radius_m": 1.0}), (9.0, 6.0, math.pi), (12.0, 6.0), pc
-    )
+    tight = plan_path(build_lattice(maps, {**pc, "turn_radius_m": 1.0}), start, goal, pc)
     assert tight.status == "path" and tight.length_m < res.length_m
+    free = plan_path(lat, start, goal, {**pc, "start_heading": "free"})
+    assert free.waypoints[0][2] == pytest.approx(0.0)
+    assert free.length_m == pytest.approx(3.0, abs=0.15)
 
 
 def test_no_path_is_an_answer(gap_world):
@@ -528,3 +532,51 @@ def test_plan_rules_in_real_snakemake(tmp_path):
         "plan_gif": 1,
         "plan_all": 1,
     }
+
+
+def test_a_map_without_pairs_goes_through_every_step(tmp_path):
+    """A map with no hard ground gets no pairs: plans, trials, summary and figure still
+    come out (empty), not an error."""
+    hm = _flat_map()
+    hm.save(tmp_path / "flat.npy")
+    cfg = _cfg()
+    pairs = make_pairs(hm, "flat", cfg["plan"])
+    assert pairs["found"] == 0
+    write_json(tmp_path / "pairs.json", pairs)
+    maps = terrain_maps(hm, cfg["plan"]["terrain"], 5, 8)
+    save_oriented_maps(maps, tmp_path / "tm", map="flat", method="terrain")
+    from krocktrav.use import plan as uplan
+    from krocktrav.use.plan_figures import paths_figure
+
+    uplan.run(
+        cfg,
+        "flat",
+        "terrain",
+        str(tmp_path / "plans.json"),
+        str(tmp_path / "pairs.json"),
+        str(tmp_path / "tm/headings.npy"),
+        str(tmp_path / "tm/travmap.json"),
+    )
+    assert read_json(tmp_path / "plans.json")["pairs"] == []
+    trials = run_trials(
+        cfg,
+        str(tmp_path / "flat.npy"),
+        str(tmp_path / "plans.json"),
+        str(tmp_path / "t.mcap"),
+        str(tmp_path / "t.json"),
+    )
+    assert trials == []
+    s = summarise([str(tmp_path / "t.json")], str(tmp_path / "s.json"), str(tmp_path / "s.csv"))
+    assert [(r["map"], r["trials"], r["success"]) for r in s["rows"]] == [
+        ("flat", 0, None),
+        ("all", 0, None),
+    ]
+    paths_figure(
+        str(tmp_path / "flat.npy"),
+        str(tmp_path / "tm/headings.npy"),
+        str(tmp_path / "tm/travmap.json"),
+        [str(tmp_path / "plans.json")],
+        [str(tmp_path / "t.mcap")],
+        str(tmp_path / "paths.png"),
+    )
+    assert (tmp_path / "paths.png").stat().st_size > 5000

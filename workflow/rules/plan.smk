@@ -115,7 +115,16 @@ rule plan:
     resources:
         mem_mb=2000,
     params:
-        cfg=plan_cfg(["step_m", "turn_radius_m", "tolerance_m", "cost"]),
+        cfg=plan_cfg(
+            [
+                "step_m",
+                "turn_radius_m",
+                "tolerance_m",
+                "clearance_m",
+                "start_heading",
+                "cost",
+            ]
+        ),
         maps=lambda w, input: (
             f"--maps {shlex.quote(input.maps)} --maps-info {shlex.quote(input.maps_info)}"
             if "maps" in input.keys()

@@ -208,13 +208,18 @@ properties:
       time_limit_s: {type: number, exclusiveMinimum: 0, default: 60.0, description: simulated seconds of walking per trial (after settling)}
       stuck_s: {type: number, exclusiveMinimum: 0, default: 5.0, description: a trial is stuck when the pose moved less than stuck_m over this many simulated seconds}
       stuck_m: {type: number, exclusiveMinimum: 0, default: 0.15}
-      lookahead_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: pure pursuit look-ahead along the path}
+      lookahead_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: pure pursuit look-ahead along the path (shorter follows curves closer, longer sways less)}
+      clearance_m: {type: number, minimum: 0, default: 0.2, description: "the planner reads, per heading, the worst probability within this distance of a point (the robot follows a path within a few tenths of a metre: a plan must not graze a wall)"}
       turn_radius_m:
         type: number
         exclusiveMinimum: 0
         default: 2.5
         description: "tightest arc the planner uses (measured on flat ground: 1.8-2.1 m at the gait's largest stride difference, benchmarks/robot_turning.py)"
       step_m: {type: number, exclusiveMinimum: 0, default: 0.5, description: length of the planner's motion primitives (straight and arcs)}
+      start_heading:
+        enum: [free, fixed]
+        default: free
+        description: "free: a plan may leave the start at any heading and the robot is placed facing it (the gait cannot turn on the spot: with 2 m arcs a goal-facing start with a wall 2 m ahead has no way round); fixed: the start pose's heading (the pairs' faces the goal, as the straight line does)"
       cost:
         type: object
         additionalProperties: false

@@ -8,7 +8,9 @@ the gait steers by stride length, which gives arcs of about 2 m radius at best
 rounded to the nearest grid point; the rounding is spread along it, so chained
 primitives stay on the grid and each drawn sample is where the cost was read.
 
-An edge's cost sums, over samples every half cell along it, ds x (length + failure_m x
+Each heading's map is first eroded by `plan.clearance_m` (the worst value nearby: the
+robot follows a path within a few tenths of a metre). An edge's cost sums, over samples
+every half cell along it, ds x (length + failure_m x
 windows_per_m x -log p) with p the probability of the sample's cell at its nearest
 heading (clamped at `cost.floor`): metres walked plus failure_m times -log of the path's
 success probability, the windows taken as independent. A sample on an unknown (NaN) or
@@ -202,6 +204,22 @@ class Lattice:
         return np.unravel_index(node, self.shape)
 
 
+def clear_of_obstacles(maps: OrientedMaps, clearance_m: float) -> np.ndarray:
+    """Per heading, the worst probability within clearance_m of each grid point (unknown
+    spreads too): the robot follows a path within a few tenths of a metre, so a plan that
+    grazes a wall would meet it."""
+    import cv2
+
+    r = int(round(clearance_m / maps.spacing_m))
+    if r < 1:
+        return maps.probs
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    # NaN as -1 so that erosion spreads it; back to NaN after.
+    p = np.where(np.isnan(maps.probs), -1.0, maps.probs).astype(np.float32)
+    out = np.stack([cv2.erode(p[k], disc, borderType=cv2.BORDER_REPLICATE) for k in range(len(p))])
+    return np.where(out < 0, np.nan, out).astype(np.float32)
+
+
 def build_lattice(maps: OrientedMaps, plan_cfg: dict) -> Lattice:
     """The sparse graph of every allowed primitive from every state."""
     import scipy.sparse as sp
@@ -211,8 +229,9 @@ def build_lattice(maps: OrientedMaps, plan_cfg: dict) -> Lattice:
     risk = cost["failure_m"] * cost["windows_per_m"]
     prims = primitives(k_count, maps.spacing_m, plan_cfg["step_m"], plan_cfg["turn_radius_m"])
     pad = max(int(np.ceil(np.abs(p.pos).max())) for p in prims) + 1
-    known = np.isfinite(maps.probs)
-    nlogp = -np.log(np.clip(np.where(known, maps.probs, 1.0), cost["floor"], 1.0))
+    probs = clear_of_obstacles(maps, plan_cfg["clearance_m"])
+    known = np.isfinite(probs)
+    nlogp = -np.log(np.clip(np.where(known, probs, 1.0), cost["floor"], 1.0))
     # Off the grid is unknown: pad so that every sample reads a cell.
     nlogp = np.pad(nlogp, ((0, 0), (pad, pad), (pad, pad)))
     ok_pad = np.pad(known, ((0, 0), (pad, pad), (pad, pad)), constant_values=False)
@@ -266,7 +285,11 @@ def plan_path(
     si, sj = int(si), int(sj)
     if not (0 <= si < ny and 0 <= sj < nx):
         return PlanResult("no path", f"start {start[:2]} is off the maps' grid")
-    if not np.isfinite(maps.probs[sk, si, sj]):
+    # A free start heading: the robot is placed facing where its plan leaves (it cannot
+    # turn on the spot); fixed: the start pose's heading.
+    heads = [sk] if plan_cfg["start_heading"] == "fixed" else list(range(k_count))
+    heads = [k for k in heads if np.isfinite(maps.probs[k, si, sj])]
+    if not heads:
         return PlanResult("no path", "the start is on unknown ground")
     # Goal region: grid points within the tolerance of the goal, any heading.
     d = maps.spacing_m
@@ -278,8 +301,10 @@ def plan_path(
     goal_nodes = lat.node(
         np.repeat(np.arange(k_count), len(gi)), np.tile(gi, k_count), np.tile(gj, k_count)
     )
-    src = int(lat.node(sk, si, sj))
-    dist, pred = dijkstra(lat.graph, directed=True, indices=src, return_predecessors=True)
+    srcs = [int(lat.node(k, si, sj)) for k in heads]
+    dist, pred, _ = dijkstra(
+        lat.graph, directed=True, indices=srcs, return_predecessors=True, min_only=True
+    )
     reached = dist[goal_nodes]
     if not np.isfinite(reached).any():
         return PlanResult(
@@ -290,7 +315,7 @@ def plan_path(
         )
     end = int(goal_nodes[np.argmin(reached)])
     nodes = [end]
-    while nodes[-1] != src:
+    while pred[nodes[-1]] >= 0:  # sources have no predecessor (-9999)
         nodes.append(int(pred[nodes[-1]]))
     nodes.reverse()
     ks, iis, jjs = lat.unravel(np.array(nodes))
@@ -316,7 +341,7 @@ def plan_path(
         nlog = -np.log(np.clip(p_s, plan_cfg["cost"]["floor"], 1.0))
         path_p = float(np.exp(-(ds * nlog).sum() * plan_cfg["cost"]["windows_per_m"]))
     else:  # the start is already in the goal region
-        pmin, path_p = float(maps.probs[sk, si, sj]), 1.0
+        pmin, path_p = float(maps.probs[ks[0], si, sj]), 1.0
     return PlanResult(
         "path",
         waypoints=[[round(v, 6) for v in q] for q in pts],

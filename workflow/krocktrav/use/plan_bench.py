@@ -179,21 +179,23 @@ def _paired_gap(a: list[dict], b: list[dict], rng) -> dict | None:
 def summarise(trial_files: list[str], out_json: str, out_csv: str) -> dict:
     """One table of every (method, map) and every method over all maps."""
     by: dict[str, list[dict]] = {}
+    maps: dict[str, set] = {}  # every map of a method, also those without pairs
     for f in trial_files:
         t = read_json(f)
         if "trials" not in t or "method" not in t or "map" not in t:
             raise DataError(f"{f}: not a trials file (expected map, method, trials)")
+        maps.setdefault(t["method"], set()).add(t["map"])
         for tr in t["trials"]:
             by.setdefault(t["method"], []).append({**tr, "map": t["map"]})
     rng = np.random.default_rng(0)
     rows = []
-    for method in sorted(by):
-        trials = by[method]
-        for map_name in sorted({t["map"] for t in trials}):
+    for method in sorted(maps):
+        trials = by.get(method, [])
+        for map_name in sorted(maps[method]):
             rows.append(_row(method, map_name, [t for t in trials if t["map"] == map_name], rng))
         rows.append(_row(method, "all", trials, rng))
     gaps = {}
-    for a, b in [(m, "straight") for m in sorted(by) if m != "straight"] + [
+    for a, b in [(m, "straight") for m in sorted(maps) if m != "straight"] + [
         ("network", "terrain"),
         ("truth", "network"),
     ]:

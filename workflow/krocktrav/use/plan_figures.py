@@ -14,6 +14,19 @@ COLOURS = {"network": "#1f4fd1", "straight": "#222222", "terrain": "#e07b00", "t
 MARKERS = {"reached": "*", "flipped": "v", "left_map": "<", "stuck": "X", "timeout": "s"}
 
 
+def _episodes(mcap_path: str) -> list:
+    """The `episodes` metadata record of a trials MCAP (without reading its messages)."""
+    import json
+
+    from mcap.reader import make_reader
+
+    with open(mcap_path, "rb") as f:
+        for m in make_reader(f).iter_metadata():
+            if m.name == "episodes":
+                return json.loads(m.metadata["json"])
+    return []
+
+
 def paths_figure(
     heightmap: str,
     maps_npy: str,
@@ -68,6 +81,8 @@ def paths_figure(
                     [], [], "--", color=c, label=f"{plans['method']} (no path)" if i == 0 else None
                 )
     for f in trial_mcaps:
+        if not _episodes(f):  # no pair had a path: nothing was walked
+            continue
         df, meta = read_mcap(f)
         c = COLOURS.get(meta["job"].get("method"), "k")
         for e in meta["episodes"]:
@@ -87,7 +102,8 @@ def paths_figure(
         "o start, * goal; track ends: * reached, X stuck, v flipped, < left map, s timeout",
         fontsize=9,
     )
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
     fig.tight_layout()
     with atomic_path(out_png) as tmp:
         fig.savefig(tmp, format="png")
