@@ -127,11 +127,19 @@ TRAIN_MAPS = ROLES["train"] + ROLES["validation"]
 # rule depends on.
 PLAN = config["plan"]
 PLAN_MAPS = kdataset.match(ROLES["test"], PLAN["maps"])
-if not PLAN_MAPS:
-    raise WorkflowError(
-        f"config: key 'plan.maps': {PLAN['maps']} match no test map (maps.test: "
-        f"{ROLES['test']})"
-    )
+
+
+def plan_maps():
+    """The plan maps; none is an error only when planning is asked for (a study with other
+    test maps than config.yaml's plan.maps still runs)."""
+    if not PLAN_MAPS:
+        raise WorkflowError(
+            f"config: key 'plan.maps': {PLAN['maps']} match no test map (maps.test: "
+            f"{ROLES['test']})"
+        )
+    return PLAN_MAPS
+
+
 PLAN_METHODS = PLAN["methods"]
 # The maps drawn behind the paths, and the plan shown walking in the GIF.
 PLAN_BACKGROUND = next(

@@ -170,9 +170,9 @@ rule plan_trials:
 rule plan_summary:
     input:
         code=code("plan-summary"),
-        trials=expand(
+        trials=lambda w: expand(
             f"{R}/plan/{{map}}/{{method}}/trials.json",
-            map=PLAN_MAPS,
+            map=plan_maps(),
             method=PLAN_METHODS,
         ),
     output:
@@ -220,9 +220,9 @@ rule plan_figure:
 rule plan_gif:
     input:
         code=code("plan-gif"),
-        plans=f"{R}/plan/{PLAN_MAPS[0]}/{PLAN_GIF_METHOD}/plans.json",
-        heights=f"{R}/terrain/{PLAN_MAPS[0]}.npy",
-        meta=f"{R}/terrain/{PLAN_MAPS[0]}.json",
+        plans=lambda w: f"{R}/plan/{plan_maps()[0]}/{PLAN_GIF_METHOD}/plans.json",
+        heights=lambda w: f"{R}/terrain/{plan_maps()[0]}.npy",
+        meta=lambda w: f"{R}/terrain/{plan_maps()[0]}.json",
         urdf=URDF,
     output:
         f"{R}/plan/walk.gif",
