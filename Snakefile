@@ -25,6 +25,7 @@ include: "workflow/rules/travmap.smk"
 include: "workflow/rules/explain.smk"
 include: "workflow/rules/probe.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/plan.smk"
 
 
 rule all:
@@ -39,3 +40,11 @@ rule all:
         explain=expand(f"{R}/figures/explain/{{group}}.png", group=EXPLAIN_GROUPS),
         probe=[f"{R}/figures/probe/agreement.png"] if PROBE_MAPS else [],
         robot=f"{R}/figures/robot",
+        plan=PLAN_TARGETS,
+
+
+# The planning benchmark (rules/plan.smk); the network method needs the traversability
+# maps (rule travmap).
+rule plan_all:
+    input:
+        PLAN_TARGETS,

@@ -44,3 +44,6 @@ train:
 probe:
   maps: ["probe_*"]
   seeds: [0, 1, 2]
+plan:  # the default study's small planning benchmark; configs/plan-benchmark.yaml is the real one
+  maps: [eval_walls_01, eval_bars_01, eval_holes_01, eval_rocks_01]
+  pairs_per_map: 2

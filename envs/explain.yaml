@@ -18,3 +18,6 @@ dependencies:
       - matplotlib==3.11.2
       - pyyaml==6.0.4
       - jsonschema==4.26.0
+      - foxglove-sdk==0.30.3
+      - scikit-learn==1.9.1
+      - skops==0.16.0

@@ -20,3 +20,5 @@ dependencies:
       - matplotlib==3.11.2
       - pyyaml==6.0.4
       - jsonschema==4.26.0
+      - opencv-python-headless==5.1.0.95
+      - pybullet==3.2.7
