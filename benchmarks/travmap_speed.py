@@ -43,15 +43,7 @@ def model_file(name: str, folder: Path) -> Path:
     torch.manual_seed(0)
     net = models.build(name, GEOMETRY["pixels"]).eval()
     path = folder / f"{name}.pt"
-    torch.save(
-        {
-            "model": name,
-            "pixels": GEOMETRY["pixels"],
-            "state_dict": net.state_dict(),
-            "geometry": GEOMETRY,
-        },
-        path,
-    )
+    torch.save(predictor.model_file(name, {}, GEOMETRY, 1.0, {}, net=net), path)
     return path
 
 

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from krocktrav.errors import DataError
-from krocktrav.learn import models
+from krocktrav.learn import models, predictor
 from krocktrav.learn.predictor import Predictor
 from krocktrav.use import explain
 
@@ -96,7 +96,7 @@ def test_every_registered_network_has_a_features_layer_grad_cam_can_use(name):
 def test_grad_cam_is_the_gradient_weighted_feature_map():
     """captum's Grad-CAM equals the textbook formula on a real MicroResNet."""
     torch.manual_seed(0)
-    net = models.build("microresnet", P).eval()
+    net = models.build("microresnet7_se", P).eval()
     x = np.random.default_rng(2).normal(0, 0.05, (4, P, P)).astype(np.float32)
     sign = np.array([1.0, -1.0, 1.0, -1.0])
     got = explain.gradcam(net, x, sign)
@@ -190,15 +190,7 @@ def test_run_writes_four_galleries_and_their_samples(trained, tmp_path):
     test = tmp_path / "test_blocks.parquet"
     write_parquet(test, s)
     model_path = tmp_path / "model.pt"
-    torch.save(
-        {
-            "model": "cnn",
-            "pixels": P,
-            "state_dict": trained.net.state_dict(),
-            "geometry": GEOMETRY,
-        },
-        model_path,
-    )
+    torch.save(predictor.model_file("cnn", {}, GEOMETRY, 1.0, {}, net=trained.net), model_path)
     # Flat patches get p ~ 0.56 from this network: "confident" from 0.55 on.
     cfg = validate(
         {"maps": {"train": ["a"], "test": ["b"]}, "explain": {"per_group": 5, "confident": 0.55}}

@@ -199,11 +199,22 @@ def _patch_folder(tmp_path, hm, name="dem"):
             "y": rng.uniform(y0 + 0.2, y1 - 0.2, n),
             "yaw": rng.uniform(-np.pi, np.pi, n),
             "advancement": rng.uniform(-0.1, 0.7, n),
+            "failure": np.zeros(n, bool),
         }
     )
+    df["heading"] = df["yaw"]
     df.to_parquet(tmp_path / "adv.parquet")
     (tmp_path / "cal.json").write_text(
-        json.dumps({"window_s": 2.0, "mean_advancement_m": 0.6, "max_advancement_m": 0.7})
+        json.dumps(
+            {
+                "window_s": 2.0,
+                "mean_advancement_m": 0.6,
+                "max_advancement_m": 0.7,
+                "steady_start_s": 1.0,
+                "heading_window_s": 1.25,
+                "footprint": {"behind_m": 0.36, "ahead_m": 0.14, "left_m": 0.3, "right_m": 0.3},
+            }
+        )
     )
     hm.save(tmp_path / "terrain" / f"{name}.npy")
     cfg = {
@@ -217,7 +228,6 @@ def _patch_folder(tmp_path, hm, name="dem"):
         },
         "robot": {},
     }
-    robot = {"length_m": 0.5, "head_offset_m": 0.14}
     out = tmp_path / "patches" / name
     patches.run(
         cfg,
@@ -225,7 +235,6 @@ def _patch_folder(tmp_path, hm, name="dem"):
         [str(tmp_path / "adv.parquet")],
         str(tmp_path / "cal.json"),
         str(out),
-        robot_geometry=robot,
     )
     return out
 
@@ -292,10 +301,7 @@ def test_travmap_shows_nodata_as_unknown(tmp_path):
     }
     torch.manual_seed(0)
     net = models.build("onepass", 49).eval()
-    torch.save(
-        {"model": "onepass", "pixels": 49, "state_dict": net.state_dict(), "geometry": geometry},
-        tmp_path / "m.pt",
-    )
+    torch.save(predictor.model_file("onepass", {}, geometry, 1.0, {}, net=net), tmp_path / "m.pt")
     pred = predictor.load(tmp_path / "m.pt")
     geo = travmap.geometry_of(pred)
     for method in ("one-pass", "patches"):

@@ -226,6 +226,10 @@ def test_flips_fail_edges_are_censored_and_short_episodes_are_refused(small_prob
     cut_.loc[last0, ["qx", "qy", "qz", "qw"]] = [np.sin(1.5), 0.0, 0.0, np.cos(1.5)]
     last1 = cut_.index[(cut_["episode"] == 1)][-1]
     cut_.loc[last1, ["x", "y"]] = [0.2, 1.5]
+    # The reasons the simulator records with them (the pose table's end_reason column).
+    if "end_reason" in cut_.columns:
+        reason = np.where(cut_["episode"] == 0, "flipped", "edge")
+        cut_["end_reason"] = pd.Categorical(reason, categories=cut_["end_reason"].cat.categories)
     _, eps = _outcomes(small_probe, cut_)
     assert list(eps["outcome"]) == ["flipped", "censored"]
     # An episode that simply stops before its window ends: the config is too short.

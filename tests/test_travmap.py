@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from krocktrav.learn import models
+from krocktrav.learn import models, predictor
 
 
 def _with_statistics(net: torch.nn.Module, pixels: int, seed: int = 0) -> torch.nn.Module:
@@ -111,17 +111,7 @@ def _model_file(path, name="onepass", temperature=1.7, geometry=None, hm=None) -
             scale = 3.0 * temperature / logits.std()
             last.weight.mul_(scale)
             last.bias.sub_(logits.mean()).mul_(scale)
-    torch.save(
-        {
-            "model": name,
-            "pixels": pixels,
-            "state_dict": net.state_dict(),
-            "hyperparameters": {},
-            "geometry": geometry,
-            "temperature": temperature,
-        },
-        path,
-    )
+    torch.save(predictor.model_file(name, {}, geometry, temperature, {}, net=net), path)
     return str(path)
 
 
@@ -295,6 +285,7 @@ def test_bad_input_is_named(tmp_path):
         run(model, tmp_path / "small.npy")
     bare = torch.load(model, weights_only=True)
     del bare["geometry"]
+    bare["sha256"] = predictor.digest(bare)  # a well-formed file that lacks its geometry
     torch.save(bare, tmp_path / "bare.pt")
     with pytest.raises(KrockError, match="bare.pt.*geometry"):
         run(tmp_path / "bare.pt")

@@ -14,8 +14,10 @@ simulation:
   calibration_seeds: [0]
   # Test maps get more runs than training maps (docs/patches.md, test sets sized to rank).
   test_seeds: [0, 1, 2]
-  episodes_per_job: 3
-  episode_s: 6.0
+  # 8 s episodes: the gait is steady after ~2.3 s and a window is 2 s, so each run gives
+  # about 3.5 s of labelled poses.
+  episodes_per_job: 4
+  episode_s: 8.0
   # Small maps (5-6 m): spawns nearer the edge than the default 1.2 m.
   spawn_margin_m: 0.6
 patches:

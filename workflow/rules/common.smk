@@ -87,7 +87,7 @@ def code(command):
     return kdeps.command_modules(command)
 
 
-# Faster CPU training: no page-fault storms from glibc returning memory (platform.md).
+# Faster CPU training: no page-fault storms from glibc returning memory to the OS.
 TORCH_ENV = "MALLOC_MMAP_THRESHOLD_=4294967296 MALLOC_TRIM_THRESHOLD_=4294967296"
 
 

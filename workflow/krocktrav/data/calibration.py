@@ -54,20 +54,34 @@ def steady_start(df: pd.DataFrame, stride_s: float, walk_start_s: float, toleran
     off = np.isfinite(v) & (np.abs(v - v_steady) > tolerance * v_steady) & (t >= walk_start_s)
     # Per episode: the first logged time after its last off-tolerance stride start.
     keys = ["map", "seed", "episode"]
-    frame = df[keys].assign(t=t, off=off, valid=np.isfinite(v))
+    # An episode cut short at the map's edge is censored: it may end before it is steady.
+    edge = (
+        df["end_reason"].astype(str).eq("edge").to_numpy()
+        if "end_reason" in df.columns
+        else np.zeros(len(df), bool)
+    )
+    frame = df[keys].assign(t=t, off=off, valid=np.isfinite(v), edge=edge)
     starts = []
     for _, g in frame.groupby(keys, observed=True, sort=True):
+        censored = bool(g["edge"].any())
         g = g[g["valid"] & (g["t"] >= walk_start_s)]
         if g.empty:
             continue
         bad = g["t"][g["off"]]
         later = g["t"][g["t"] > bad.max()] if len(bad) else g["t"]
+        if later.empty and censored:
+            continue
         if later.empty:
             raise DataError(
                 f"calibration: episode {tuple(g.iloc[0][keys])} never reaches a steady gait "
                 f"(per-stride speed within {tolerance:.0%} of {v_steady:.3f} m/s)"
             )
         starts.append(float(later.min()))
+    if not starts:
+        raise DataError(
+            "calibration: every flat-ground episode ended at the map's edge before its gait "
+            "was steady: use a larger calibration map or a shorter spawn margin"
+        )
     return {
         "steady_start_s": float(max(starts)),
         "steady_start_median_s": float(np.median(starts)),

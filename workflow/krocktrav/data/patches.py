@@ -334,7 +334,7 @@ def run(
     # A window that reaches a flip is not traversable, however far the robot got.
     samples["label"] = ((samples["advancement"] > thr) & ~samples["failure"]).astype(np.int8)
     samples["outside_fraction"] = outside
-    samples["touches_nodata"] = touches_nodata(hm, df["x"], df["y"], df["yaw"], geo)
+    samples["touches_nodata"] = touches_nodata(hm, df["x"], df["y"], df["heading"], geo)
     out = Path(out_dir)
     write_npy(out / "patches.npy", patches)
     write_parquet(out / "samples.parquet", samples)
@@ -376,14 +376,14 @@ def _episode_counts(drops_jsons: list[str]) -> dict:
     """Simulated episodes of the map by end reason, and the cleaning counts (pose rows)."""
     from krocktrav.data.advancement import COUNTS
     from krocktrav.io import read_json
-    from krocktrav.sim.topics import END_REASONS
+    from krocktrav.sim.topics import CAMPAIGN_END_REASONS
 
     episodes = [e for p in drops_jsons for e in read_json(p)["episodes"]]
     ends = pd.Series([e.get("end_reason", "time") for e in episodes], dtype=object)
     return {
         "episodes": {
             "simulated": len(episodes),
-            **{r: int((ends == r).sum()) for r in END_REASONS},
+            **{r: int((ends == r).sum()) for r in CAMPAIGN_END_REASONS},
         },
         "cleaning": {k: int(sum(e[k] for e in episodes)) for k in COUNTS},
     }

@@ -1,7 +1,7 @@
 """Put a Heightmap into PyBullet so that the simulator sees exactly the array.
 
 PyBullet centres a heightfield on its origin in x and y and puts the middle of the
-height range at z = 0 (see ../shared/research/platform.md); we undo both so world
+height range at z = 0 (tests/test_heightfield.py pins both); we undo both so world
 (x, y, z) matches ``Heightmap`` coordinates: at every sample, world z equals the array.
 Between samples Bullet splits each cell into two triangles along the diagonal from
 (i+1, j) to (i, j+1); :func:`surface_height` gives that surface, which is what a ray or a
