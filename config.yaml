@@ -40,6 +40,11 @@ train:
     # The one-pass network (docs/travmap.md): its AUC beside the others.
     - {model: [onepass], lr: [0.003], seed: [0]}
   learning_curve: {fractions: [0.1, 0.3]}
+# Traversability maps of every test map (32 headings, 10 cm) by the one-pass network: a
+# map in seconds where cutting and classifying 320,000 patches per map takes minutes
+# (docs/travmap.md); its test AUC stands beside the selected model's in the tables.
+travmap:
+  model: onepass
 # The simulator against the network on hand-made terrain (maps/probe/, docs/explain.md).
 probe:
   maps: ["probe_*"]

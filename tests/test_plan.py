@@ -486,8 +486,9 @@ def _job_counts(stdout: str) -> dict[str, int]:
 
 def test_plan_rules_in_real_snakemake(tmp_path):
     """The planning stage on the small config's test map: its own jobs only (no
-    simulation campaign, no training), shadowed (every file declared), and a change of
-    the time limit reruns the trials, not the pairs or the plans."""
+    simulation campaign, no training; the MLflow store for the summary's child run),
+    shadowed (every file declared), and a change of the time limit reruns the trials, not
+    the pairs or the plans."""
     work = copy_project(tmp_path)
     override = {
         "results": "results/plan",
@@ -499,6 +500,7 @@ def test_plan_rules_in_real_snakemake(tmp_path):
     dry = snakemake(work, "-n", *args)
     assert dry.returncode == 0, dry.stdout[-3000:] + dry.stderr[-3000:]
     assert _job_counts(dry.stdout) == {
+        "mlflow_init": 1,
         "terrain": 1,
         "plan_pairs": 1,
         "terrain_maps": 1,
@@ -516,6 +518,12 @@ def test_plan_rules_in_real_snakemake(tmp_path):
     methods = {r["method"] for r in summary["rows"]}
     assert methods == {"straight", "terrain"}
     assert all(r["trials"] == 1 for r in summary["rows"])
+    import mlflow
+
+    runs = mlflow.MlflowClient(f"sqlite:///{work}/results/plan/mlflow.db").search_runs(
+        ["1"], "tags.`krocktrav.role` = 'plan-benchmark'"
+    )
+    assert len(runs) == 1 and "plan_success_terrain" in runs[0].data.metrics
     df, meta = read_mcap(out / "small_test/terrain/trials.mcap")
     assert meta["job"]["map"] == "small_test" and len(meta["trials"]) == 1
     assert (out / "small_test/paths.png").stat().st_size > 10_000

@@ -185,7 +185,10 @@ def test_patch_path_classifies_every_grid_pose(tmp_path):
     for k, yaw in enumerate(tm.headings_rad):
         patches, outside = cut(hm, X.ravel(), Y.ravel(), np.full(X.size, yaw), geo)
         expect = np.where(outside == 0, pred.predict(patches), np.nan).reshape(X.shape)
-        assert np.allclose(tm.probability[k], expect, atol=1e-6, equal_nan=True)
+        got = tm.probability[k]
+        assert np.array_equal(np.isnan(got), np.isnan(expect)), (k, np.isnan(got).sum())
+        # Float rounding only: the same patches, classified in other batches.
+        assert np.nanmax(np.abs(got - expect)) < 1e-5, (k, np.nanmax(np.abs(got - expect)))
     # The one-pass model by both paths: where the lattice holds the grid points (2 cm
     # map, stride 4, pose row and column multiples of 4, headings multiples of 90 deg),
     # the two are the same poses and give the same values.

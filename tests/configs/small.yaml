@@ -36,16 +36,19 @@ train:
   learning_curve: {fractions: [0.3]}
 evaluation:
   bootstrap: 200
-travmap:  # 8 headings at 20 cm: a few seconds by the patch path
+travmap:  # 8 headings at 20 cm: a few seconds by the patch path, with the selected model
+  model: selected
   headings: 8
   stride_px: 10
 probe:
   maps: [small_probe]
   seeds: [0, 1]
-plan:  # small_test is 5 x 6 m: shorter pairs nearer the edge
+plan:  # small_test is 7 x 7 m of bumps: shorter pairs nearer the edge, shorter easy ends
   maps: ["*"]
   pairs_per_map: 2
   min_distance_m: 2.0
   max_distance_m: 3.5
   edge_margin_m: 1.0
+  easy_above: 0.8
+  clear_m: 0.6
   time_limit_s: 20.0

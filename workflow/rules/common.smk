@@ -157,6 +157,10 @@ TRAIN_MAPS = ROLES["train"] + ROLES["validation"]
 # Traversability maps (rules/travmap.smk): every test and apply map, by the study's
 # selected model or by a model file from elsewhere (travmap.model); a model is an input.
 TRAVMAP_MAPS = sorted(set(ROLES["test"]) | set(APPLY))
+_models = [hp["model"] for hp in kconfig.sweep_points(config)]
+SWEEP = list(range(len(_models)))
+if config["travmap"]["model"] in _models:  # a model name: its first sweep point
+    config["travmap"]["model"] = f"p{_models.index(config['travmap']['model'])}"
 if config["travmap"]["model"] == "selected":
     TRAVMAP_MODEL = f"{R}/models/selected/model.pt"
     TRAVMAP_RUN_INFO = [f"{R}/models/selected.json"]
@@ -173,7 +177,8 @@ else:
     if not os.path.isfile(TRAVMAP_MODEL):
         raise WorkflowError(
             f"config: key 'travmap.model': model file {TRAVMAP_MODEL} does not exist "
-            f"(expected 'selected' or a model.pt, relative to {os.getcwd()})"
+            f"(expected 'selected', a model of train.sweep ({', '.join(sorted(set(_models)))}), "
+            f"'p<i>' or a model.pt relative to {os.getcwd()})"
         )
     if not zipfile.is_zipfile(TRAVMAP_MODEL):  # torch.save writes a zip archive
         raise WorkflowError(

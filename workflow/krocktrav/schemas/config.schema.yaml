@@ -264,7 +264,7 @@ properties:
         type: string
         minLength: 1
         default: selected
-        description: "'selected' (this study's selected model, models/selected/model.pt), 'p<i>' (this study's sweep point i, e.g. the one-pass model: its maps cost seconds where other models' cost minutes), or a model file (model.pt) of another study, relative to the working directory"
+        description: "'selected' (this study's selected model, models/selected/model.pt), a model name of the sweep (its first sweep point, e.g. 'onepass'), 'p<i>' (this study's sweep point i, e.g. the one-pass model: its maps cost seconds where other models' cost minutes), or a model file (model.pt) of another study, relative to the working directory"
   mlflow:
     type: object
     additionalProperties: false
