@@ -11,16 +11,20 @@ robot:
   urdf: robots/krock/krock.urdf
   gait: normal
 simulation:
-  seeds: [0, 1]
+  # One job of 50 runs per map: the same runs as two seeds of 25, half the jobs (each job
+  # builds its terrain once, and every job costs Snakemake and the later stages a start).
+  seeds: [0]
   calibration_seeds: [0, 1]
-  episodes_per_job: 25
+  episodes_per_job: 50
   episode_s: 10.0
   pose_rate_hz: 50
   spawn: random
 advancement:
   window_s: 2.0
 patches:
-  rate_hz: 5
+  # One sample per 0.4 s of a run (the robot moves ~14 cm): poses closer than that see
+  # nearly the same patch and window, and would double the training time for little.
+  rate_hz: 2.5
 dataset:
   validation_by: runs
   validation_fraction: 0.1
