@@ -19,8 +19,12 @@ EXPECTED = [
     "gallery.png",
     "card.md",
     "drops_summary.csv",
-    "small_test.roc.png",
+    "small_test.png",  # ROC, precision-recall, reliability
     "summary.csv",
+    "sweep.csv",
+    "learning_curve.png",
+    "min.png",  # traversability maps
+    "view3d.png",
     "confident_traversable.png",
     "confident_not_traversable.png",
     "false_positives.png",

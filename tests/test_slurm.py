@@ -148,8 +148,11 @@ def _study_through_slurm(tmp_path, uri):
     # The one place the tracking URI is set: the config (here an overlay on the small one).
     (work / "tracking.yaml").write_text(f"mlflow:\n  tracking_uri: {uri}\n")
     t0 = time.monotonic()
+    # The study up to its evaluation (the maps, Grad-CAM, probe and plan stages run the
+    # same way and would only add minutes).
     rc, out = _run(
         work,
+        "results/small/evaluation/summary.csv",
         "--workflow-profile",
         "profiles/slurm",
         "--executor",
@@ -159,6 +162,9 @@ def _study_through_slurm(tmp_path, uri):
         "tracking.yaml",
         "--slurm-init-seconds-before-status-checks",
         "1",
+        # A job's end is seen within 2 s (default 10): the test waits on the cluster.
+        "--seconds-between-status-checks",
+        "2",
     )
     wall = time.monotonic() - t0
     assert rc == 0, out[-6000:]

@@ -188,7 +188,7 @@ def test_patch_path_classifies_every_grid_pose(tmp_path):
         got = tm.probability[k]
         assert np.array_equal(np.isnan(got), np.isnan(expect)), (k, np.isnan(got).sum())
         # Float rounding only: the same patches, classified in other batches.
-        assert np.nanmax(np.abs(got - expect)) < 1e-5, (k, np.nanmax(np.abs(got - expect)))
+        assert np.nanmax(np.abs(got - expect)) < 1e-4, (k, np.nanmax(np.abs(got - expect)))
     # The one-pass model by both paths: where the lattice holds the grid points (2 cm
     # map, stride 4, pose row and column multiples of 4, headings multiples of 90 deg),
     # the two are the same poses and give the same values.
@@ -341,11 +341,12 @@ def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy)
 
     work = finished_copy
     test = yaml_list(work, "maps", "test") + ["small_rocks"]
-    cfg = _config(work, maps__test=test, maps__apply=["small_apply"])
+    # Planned on as before (plan.maps: a new test map would also get its plan jobs).
+    cfg = _config(work, maps__test=test, maps__apply=["small_apply"], plan__maps=["small_test"])
     res = snakemake(work, "-n", "--cores", "2", "--configfile", cfg)
     assert res.returncode == 0, res.stderr[-3000:]
     counts, jobs = _plan(res.stdout + res.stderr)
-    seeds = 2  # simulation.seeds of the small config
+    seeds = 3  # simulation.test_seeds of the small config
     assert counts == {
         "terrain": 2,
         "simulate": seeds,

@@ -79,6 +79,7 @@ def test_mlflow_store_as_its_users_expect(small_study):
         "selection",
         "evaluation",
         "evaluation-summary",
+        "plan-benchmark",
     }
     points = by_role["sweep-point"]
     assert sorted(r.data.tags["krocktrav.name"] for r in points) == ["p0", "p1", "p2"]
@@ -171,8 +172,10 @@ def test_completed_study_plans_nothing(rerun_copy):
 
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"train": {"epochs": 3}})
-    # Everything that reads the selected model follows: evaluation, maps, Grad-CAM, probe.
+    # Everything that reads the selected model follows: evaluation, maps, Grad-CAM, probe,
+    # and the plans on the network's maps (the terrain and straight ones stay).
     after_model = {"evaluate", "evaluation_summary", "travmap", "explain", "probe"}
+    after_model |= {"plan", "plan_trials", "plan_summary", "plan_figure", "plan_gif"}
     assert (
         set(planned)
         == {"train", "select", "learning_curve", "probe_agreement", "all"} | after_model
