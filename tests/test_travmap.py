@@ -362,6 +362,7 @@ def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy)
         "drops_summary": 1,
         "dataset_card": 1,
         "evaluation_summary": 1,
+        "explain": 1,  # Grad-CAM galleries draw from every test map
         "all": 1,
     }, counts
     per_map = [(r, w) for r, w in jobs if w.startswith("map=")]
@@ -390,7 +391,14 @@ def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy)
     assert counts == {"travmap": 2, "all": 1}, counts
 
 
-AGGREGATES = ("contact_sheet", "drops_summary", "dataset_card", "evaluation_summary", "all")
+AGGREGATES = (
+    "contact_sheet",
+    "drops_summary",
+    "dataset_card",
+    "evaluation_summary",
+    "explain",
+    "all",
+)
 
 
 def yaml_list(work, section, key):
