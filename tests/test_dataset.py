@@ -10,20 +10,14 @@ import pandas as pd
 import pytest
 from PIL import Image
 
+# The calibration the patch tests use (a footprint and steady windows like the study's).
+from test_patches import CAL
+
 from krocktrav.data.dataset import PatchSet, build, build_test_set, card, roles
 from krocktrav.data.patches import run
 from krocktrav.io import write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
-ROBOT = {"behind_m": 0.36, "ahead_m": 0.14, "left_m": 0.3, "right_m": 0.3}
-CAL = {
-    "window_s": 2.0,
-    "mean_advancement_m": 0.66,
-    "max_advancement_m": 0.75,
-    "steady_start_s": 2.3,
-    "heading_window_s": 1.25,
-    "footprint": ROBOT,
-}
 PATCHES = {
     "rate_hz": 5,
     "threshold_m": None,
