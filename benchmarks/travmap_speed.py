@@ -28,14 +28,15 @@ from krocktrav.use import travmap
 from krocktrav.world.terrain import generate
 
 PAPER_MS_PER_M2 = 350.0  # Chavez-Garcia et al. 2018: ~3,200 patches per m^2 in ~350 ms
-# The small and full studies' patch geometry (Krock's body + calibrated reach at 2 cm).
+# The full study's patch geometry (Krock's measured footprint + calibrated reach at 2 cm:
+# results/calibration.json of the default config, 2026-12-15).
 GEOMETRY = {
-    "pixels": 67,
+    "pixels": 75,
     "resolution_m": 0.02,
-    "behind_m": 0.4,
-    "ahead_m": 0.92,
-    "pose_row": 33,
-    "pose_col": 20,
+    "behind_m": 0.52,
+    "ahead_m": 0.96,
+    "pose_row": 37,
+    "pose_col": 26,
 }
 
 

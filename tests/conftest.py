@@ -86,3 +86,24 @@ def small_study(tmp_path_factory) -> Path:
     )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-5000:]
     return work
+
+
+# The longest pieces first, each on its own worker under pytest-xdist (pyproject's addopts run
+# the suite on every core): the tests on the small study share one build of it (one xdist
+# group, so one worker), and the SLURM study runs beside it instead of after it.
+_FIRST = ("small_study", "slurm")
+
+
+def _group(item: pytest.Item) -> str | None:
+    if "small_study" in getattr(item, "fixturenames", ()):
+        return "small_study"
+    if item.path.name == "test_slurm.py":
+        return "slurm"
+    return None
+
+
+def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if group := _group(item):
+            item.add_marker(pytest.mark.xdist_group(group))
+    items.sort(key=lambda i: _FIRST.index(g) if (g := _group(i)) else len(_FIRST))

@@ -71,11 +71,11 @@ def test_closure_follows_a_new_import(tmp_path, monkeypatch):
     poses = pkg / "data/poses.py"
     poses.write_text(poses.read_text() + "\nfrom krocktrav.learn import metrics  # noqa\n")
     monkeypatch.setattr(deps, "ROOT", pkg)
-    deps._closure.cache_clear()
+    deps.cache_clear()
     try:
         assert str(pkg / "learn/metrics.py") in deps.command_modules("poses")
     finally:
-        deps._closure.cache_clear()
+        deps.cache_clear()
 
 
 @pytest.mark.slow

@@ -30,10 +30,19 @@ def _module_file(name: str) -> Path | None:
     return None
 
 
+def _statements(nodes: list[ast.AST]):
+    """Every statement, nested ones included (imports are statements: walking only the
+    statement lists skips the expressions, most of a tree)."""
+    for node in nodes:
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            yield from _statements(getattr(node, field, None) or [])
+
+
 def _imports(tree: ast.AST) -> set[str]:
     """Package modules a syntax tree imports (`from krocktrav.x import y` may name module y)."""
     out: set[str] = set()
-    for node in ast.walk(tree):
+    for node in _statements(tree.body if isinstance(tree, ast.Module) else [tree]):
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names if a.name.split(".")[0] == PACKAGE}
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
@@ -54,6 +63,13 @@ def _with_parents(name: str) -> set[str]:
 
 
 @functools.cache
+def _file_imports(f: Path) -> frozenset[str]:
+    # Each file is parsed once per process: the Snakefile asks for ~30 closures that share
+    # most of their modules, and every shadowed or cluster job parses the Snakefile again.
+    return frozenset(_imports(ast.parse(f.read_text(), str(f))))
+
+
+@functools.cache
 def _closure(module: str) -> frozenset[Path]:
     seen: set[str] = set()
     todo = list(_with_parents(module))
@@ -65,14 +81,16 @@ def _closure(module: str) -> frozenset[Path]:
         f = _module_file(name)
         if f is None:
             continue
-        for imp in _imports(ast.parse(f.read_text(), str(f))):
+        for imp in _file_imports(f):
             todo.extend(_with_parents(imp) - seen)
     files = {_module_file(n) for n in seen}
     return frozenset(f for f in files if f is not None and f.name != "cli.py")
 
 
+@functools.cache
 def _handlers() -> dict[str, ast.FunctionDef]:
-    """CLI command name -> its handler function in cli.py, from `cmd("name", _handler, ...)`."""
+    """CLI command name -> its handler function in cli.py, from `cmd("name", _handler, ...)`
+    (parsed once; callers only read the trees)."""
     tree = ast.parse((ROOT / "cli.py").read_text())
     funcs = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
     out = {}
@@ -89,6 +107,12 @@ def _handlers() -> dict[str, ast.FunctionDef]:
     return out
 
 
+def cache_clear() -> None:
+    """Forget what was parsed (after the sources or ROOT changed)."""
+    for f in (_file_imports, _closure, _handlers, _command_files):
+        f.cache_clear()
+
+
 def commands() -> list[str]:
     """Every CLI command."""
     return sorted(_handlers())
@@ -99,10 +123,15 @@ def command_modules(command: str) -> list[str]:
     handlers = _handlers()
     if command not in handlers:
         raise KeyError(f"krocktrav has no command '{command}'; it has {sorted(handlers)}")
+    return list(_command_files(command))
+
+
+@functools.cache
+def _command_files(command: str) -> tuple[str, ...]:
     files: set[Path] = set()
-    for module in _imports(handlers[command]):
+    for module in _imports(_handlers()[command]):
         files |= _closure(module)
-    return sorted(str(f) for f in files)
+    return tuple(sorted(str(f) for f in files))
 
 
 def third_party_imports(command: str) -> set[str]:
