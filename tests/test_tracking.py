@@ -81,3 +81,55 @@ def test_study_file_is_relative_and_a_copy_writes_only_into_itself(tmp_path):
     exp = mlflow.get_experiment(info["experiment_id"])
     assert exp.artifact_location == (a / "mlartifacts").as_uri()
     assert exp.tags["mlflow.experimentKind"] == "custom_model_development"
+
+
+def test_a_rerun_replaces_its_interrupted_runs_and_keeps_earlier_configurations(tmp_path):
+    """A job killed while its run was live leaves it RUNNING: the rerun ends it KILLED. A job
+    killed after its run finished but before Snakemake recorded the outputs leaves a
+    FINISHED run: the rerun of the same job deletes it (no duplicate). A training run of
+    another configuration stays."""
+    import mlflow
+
+    from krocktrav.learn import tracking
+
+    results = tmp_path / "results"
+    assert _init(results).returncode == 0
+    study = tracking.open_study(str(results / "mlflow/study.json"))
+    exp, parent = study["experiment_id"], study["study_run_id"]
+    client = mlflow.MlflowClient()
+
+    def run(name, key, status):
+        tags = {"mlflow.parentRunId": parent} | ({tracking.JOB_KEY: key} if key else {})
+        r = client.create_run(exp, run_name=name, tags=tags)
+        if status != "RUNNING":
+            client.set_terminated(r.info.run_id, status=status)
+        return r.info.run_id
+
+    live = run("p0 cnn", "k1", "RUNNING")
+    same = run("p0 cnn", "k1", "FINISHED")
+    older = run("p0 cnn", "k0", "FINISHED")  # the same point before an lr change
+    other = run("p1 cnn", "k1", "FINISHED")
+    tracking.replace_earlier_runs(exp, parent, "p0 cnn", "k1")
+    assert client.get_run(live).info.status == "KILLED"
+    assert client.get_run(live).info.lifecycle_stage == "active"
+    assert client.get_run(same).info.lifecycle_stage == "deleted"
+    for kept in (older, other):
+        assert client.get_run(kept).info.lifecycle_stage == "active"
+        assert client.get_run(kept).info.status == "FINISHED"
+
+    # Runs with no key (evaluation, selection, summaries) replace their finished namesake.
+    for _ in range(2):
+        with tracking.child_run(study, "evaluate x", {"krocktrav.role": "evaluation"}):
+            mlflow.log_metric("test_auc", 0.9)
+    active = client.search_runs([exp], filter_string="attributes.run_name = 'evaluate x'")
+    assert len(active) == 1 and active[0].info.status == "FINISHED"
+    history = client.get_metric_history(active[0].info.run_id, "test_auc")
+    assert [m.value for m in history] == [0.9]
+
+
+def test_job_key_ignores_key_order_and_follows_values():
+    from krocktrav.learn import tracking
+
+    a = tracking.job_key(name="p0", hp={"lr": 0.001, "model": "cnn"})
+    assert a == tracking.job_key(hp={"model": "cnn", "lr": 0.001}, name="p0")
+    assert a != tracking.job_key(name="p0", hp={"lr": 0.003, "model": "cnn"})

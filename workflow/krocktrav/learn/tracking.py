@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import logging
 import os
 import sqlite3
@@ -40,6 +41,8 @@ os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
 # The tag that makes the MLflow UI open the experiment in its model-training view.
 EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 STORE, ARTIFACTS = "mlflow.db", "mlartifacts"
+# Tag of a training run: what identifies its job (replace_earlier_runs).
+JOB_KEY = "krocktrav.job_key"
 
 
 class TrackingError(KrockError):
@@ -144,24 +147,40 @@ def create_store(results: Path) -> None:
         mlflow.set_tracking_uri(None)
 
 
-def end_stale_runs(experiment_id: str, parent_run_id: str, run_name: str) -> None:
-    """Runs of this name under this parent left RUNNING by a killed job end as KILLED, so
-    the rerun's run is the one live run of that name and nothing stays RUNNING."""
+def replace_earlier_runs(
+    experiment_id: str, parent_run_id: str, run_name: str, job_key: str | None = None
+) -> None:
+    """Before a job's run starts: earlier runs of this name under this parent that the new
+    one replaces. A run left RUNNING by a killed job ends KILLED (kept, as the record of the
+    kill). A FINISHED run of the same job is deleted (MLflow's soft delete): its job was
+    killed after the run ended but before Snakemake recorded the outputs, and the rerun
+    logs the same run again. The same job is the same `job_key` (training: name,
+    hyperparameters, data and code); runs given no key (selection, evaluation, summaries:
+    views of the current models) replace every finished run of their name. Training runs
+    of other keys stay: they are the history of earlier configurations."""
     import mlflow
 
     client = mlflow.MlflowClient()
-    stale = client.search_runs(
+    earlier = client.search_runs(
         [experiment_id],
         filter_string=(
-            f"tags.`mlflow.parentRunId` = '{parent_run_id}' and "
-            f"attributes.run_name = '{run_name}' and attributes.status = 'RUNNING'"
+            f"tags.`mlflow.parentRunId` = '{parent_run_id}' and attributes.run_name = '{run_name}'"
         ),
     )
-    for run in stale:
-        log.warning(
-            "run %s (%s) was left RUNNING by a killed job: KILLED", run.info.run_id, run_name
-        )
-        client.set_terminated(run.info.run_id, status="KILLED")
+    for run in earlier:
+        if run.info.status == "RUNNING":
+            log.warning(
+                "run %s (%s) was left RUNNING by a killed job: KILLED", run.info.run_id, run_name
+            )
+            client.set_terminated(run.info.run_id, status="KILLED")
+        elif run.info.status == "FINISHED" and job_key in (None, run.data.tags.get(JOB_KEY)):
+            log.warning("run %s (%s) is replaced by this job's rerun", run.info.run_id, run_name)
+            client.delete_run(run.info.run_id)
+
+
+def job_key(**parts) -> str:
+    """What makes two runs the same job (sorted keys: reordering a config changes nothing)."""
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def study_key(train_maps: list[str]) -> str:
@@ -354,13 +373,33 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
     import mlflow
 
     study = open_study(study_json)
-    tags = {"krocktrav.role": role, "krocktrav.name": name, "krocktrav.model": hp["model"]}
-    end_stale_runs(study["experiment_id"], study["study_run_id"], f"{name} {hp['model']}")
+    train_data, val_data = (
+        dataset(train_set.samples, "train"),
+        dataset(val_set.samples, "validation"),
+    )
+    code = code_tags()
+    key = job_key(
+        name=name,
+        hp=hp,
+        fraction=fraction,
+        train=train_data.digest,
+        validation=val_data.digest,
+        code=code["krocktrav.code_sha256"],
+    )
+    tags = {
+        "krocktrav.role": role,
+        "krocktrav.name": name,
+        "krocktrav.model": hp["model"],
+        JOB_KEY: key,
+    }
+    replace_earlier_runs(
+        study["experiment_id"], study["study_run_id"], f"{name} {hp['model']}", key
+    )
     with mlflow.start_run(
         experiment_id=study["experiment_id"],
         run_name=f"{name} {hp['model']}",
         parent_run_id=study["study_run_id"],
-        tags=tags | code_tags(),
+        tags=tags | code,
     ) as run:
         mlflow.log_params(
             flat(hp)
@@ -372,8 +411,8 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
                 "patch_pixels": train_set.shape[-1],
             }
         )
-        mlflow.log_input(dataset(train_set.samples, "train"), context="training")
-        mlflow.log_input(dataset(val_set.samples, "validation"), context="validation")
+        mlflow.log_input(train_data, context="training")
+        mlflow.log_input(val_data, context="validation")
         yield TrainingRun(run.info.run_id)
 
 
@@ -382,7 +421,7 @@ def child_run(study: dict, run_name: str, tags: dict):
     """A new child run of the study (evaluation, summary); ends FAILED on an error."""
     import mlflow
 
-    end_stale_runs(study["experiment_id"], study["study_run_id"], run_name)
+    replace_earlier_runs(study["experiment_id"], study["study_run_id"], run_name)
     with mlflow.start_run(
         experiment_id=study["experiment_id"],
         run_name=run_name,
