@@ -90,7 +90,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--model", help="a model file (default: untrained onepass)")
     ap.add_argument("--sample", type=int, default=3200, help="poses timed on the patch path")
-    ap.add_argument("--baselines", default="microresnet", help="other models' patch paths")
+    ap.add_argument("--baselines", default="microresnet7_se", help="other models' patch paths")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     rng = np.random.default_rng(0)
