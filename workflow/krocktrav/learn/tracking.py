@@ -373,10 +373,9 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
     import mlflow
 
     study = open_study(study_json)
-    train_data, val_data = (
-        dataset(train_set.samples, "train"),
-        dataset(val_set.samples, "validation"),
-    )
+    run_name = f"{name} {hp['model']}"
+    train_data = dataset(train_set.samples, "train")
+    val_data = dataset(val_set.samples, "validation")
     code = code_tags()
     key = job_key(
         name=name,
@@ -392,12 +391,10 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
         "krocktrav.model": hp["model"],
         JOB_KEY: key,
     }
-    replace_earlier_runs(
-        study["experiment_id"], study["study_run_id"], f"{name} {hp['model']}", key
-    )
+    replace_earlier_runs(study["experiment_id"], study["study_run_id"], run_name, key)
     with mlflow.start_run(
         experiment_id=study["experiment_id"],
-        run_name=f"{name} {hp['model']}",
+        run_name=run_name,
         parent_run_id=study["study_run_id"],
         tags=tags | code,
     ) as run:
