@@ -1,4 +1,4 @@
-# Conda environment for the planning rules (plan_pairs, terrain_maps, truth_maps, plan, plan_trials, plan_summary, plan_figure, plan_gif) (snakemake --sdm conda).
+# Conda environment for the navigation rules (plan_pairs, terrain_maps, truth_maps, plan_tune_walks, plan_tune, navigate, plan_summary, plan_figure, plan_gif) (snakemake --sdm conda).
 # It lists only what those rules' commands import (tests/test_envs.py checks it, and that
 # the pins equal pyproject.toml's). The package itself is installed without its
 # dependencies by planning.post-deploy.sh. Untested here: our machines have no conda.

@@ -1,4 +1,5 @@
-"""Planning on oriented traversability maps and walking plans in real PyBullet.
+"""Navigation on oriented traversability maps: plans that say yes or no, walks in real
+PyBullet that replan as they go, parameters chosen on walks, the benchmark's summary.
 
 Oriented maps here are synthetic (built from a heightmap's geometry), so the planner's
 tests do not depend on a trained model; the walking tests run the real gait and physics.
@@ -19,19 +20,16 @@ from krocktrav import config
 from krocktrav.data.poses import read_mcap
 from krocktrav.errors import DataError
 from krocktrav.io import read_json, write_json
+from krocktrav.nav import lattice, navigate, tune
+from krocktrav.nav.bench import feasibility, make_pairs, reliability, summarise
+from krocktrav.nav.lattice import Planner, SuccessModel, build_lattice, plan_path
+from krocktrav.nav.record import log_summary_to_mlflow
+from krocktrav.nav.terrain_cost import terrain_maps, terrain_probability
+from krocktrav.nav.truth_maps import measure, to_grid
+from krocktrav.nav.walk import PurePursuit, replanner, run_trials, walk
 from krocktrav.sim import robot
-from krocktrav.sim.walk import PurePursuit, run_trials, walk
-from krocktrav.use.plan import (
-    OrientedMaps,
-    build_lattice,
-    load_oriented_maps,
-    plan_path,
-    save_oriented_maps,
-)
-from krocktrav.use.plan_bench import make_pairs, summarise, wilson
-from krocktrav.use.plan_mlflow import log_summary_to_mlflow
-from krocktrav.use.terrain_cost import terrain_maps, terrain_probability
-from krocktrav.use.truth_maps import measure, to_grid
+from krocktrav.use import oriented_maps
+from krocktrav.use.oriented_maps import OrientedMaps
 from krocktrav.world.heightfield import add_heightfield
 from krocktrav.world.heightmap import Heightmap
 
@@ -323,8 +321,8 @@ def test_edge_cost_is_length_and_log_probability():
 
 def test_oriented_maps_files_round_trip(tmp_path, gap_world):
     _, maps = gap_world
-    save_oriented_maps(maps, tmp_path, map="gap", method="synthetic")
-    back = load_oriented_maps(tmp_path / "headings.npy", tmp_path / "travmap.json")
+    oriented_maps.save(maps, tmp_path, map="gap", method="synthetic")
+    back = oriented_maps.load_dir(tmp_path)
     assert np.array_equal(back.probs, maps.probs, equal_nan=True)
     assert np.allclose(back.xs, maps.xs) and np.allclose(back.ys, maps.ys)
     assert back.info["map"] == "gap"
@@ -333,7 +331,7 @@ def test_oriented_maps_files_round_trip(tmp_path, gap_world):
     del bad["origin_m"]
     write_json(tmp_path / "bad.json", bad)
     with pytest.raises(DataError, match="bad.json.*origin_m"):
-        load_oriented_maps(tmp_path / "headings.npy", tmp_path / "bad.json")
+        oriented_maps.load(tmp_path / "headings.npy", tmp_path / "bad.json")
     with pytest.raises(DataError, match="headings must be 2 pi k / K"):
         OrientedMaps(maps.probs, maps.headings_rad + 0.1, maps.xs, maps.ys)
 
@@ -425,37 +423,73 @@ def test_pairs_are_seeded_and_cross_hard_ground(gap_world):
     assert none["found"] == 0 and none["requested"] == 6 and none["pairs"] == []
 
 
-def _trials_file(tmp_path, method, outcomes, times=None):
+def _trials_file(tmp_path, method, outcomes, walked=None, predicted=None, map_name="m1"):
+    """A trials file: outcome per pair; `walked` the walks' outcomes (default: the
+    outcome where it is a walk's, else none)."""
+    walked = walked or [o if o not in ("refused", "no_path") else None for o in outcomes]
     trials = [
-        {"pair": i, "outcome": o, "time_s": (times or [10.0] * len(outcomes))[i], "walked_m": 3.0}
+        {
+            "pair": i,
+            "outcome": o,
+            "walked_outcome": walked[i],
+            "predicted_success": None if predicted is None else predicted[i],
+            "time_s": 10.0 if o == "reached" else None,
+            "walked_m": 4.0 if walked[i] else None,
+            "distance_m": 3.0,
+            "variant": 0,
+        }
         for i, o in enumerate(outcomes)
     ]
-    p = tmp_path / f"{method}.json"
-    write_json(p, {"map": "m1", "method": method, "trials": trials})
+    p = tmp_path / f"{method}_{map_name}.json"
+    write_json(p, {"map": map_name, "method": method, "trials": trials})
     return str(p)
 
 
-def test_summary_rates_intervals_and_mlflow(tmp_path):
+def test_summary_classes_refusals_spl_calibration_and_mlflow(tmp_path):
+    """Ten pairs: 0-5 feasible (some walk reached), 6-8 infeasible (three walks failed,
+    none reached), 9 unknown (one walk)."""
+    R, S, N, G, F = "reached", "stuck", "refused", "gave_up", "flipped"
+    net = [R, R, R, R, R, N, N, G, N, "no_path"]
+    net_walk = [R, R, R, R, R, R, S, S, F, None]  # refused plans walked by network_open
     files = [
-        _trials_file(tmp_path, "network", ["reached"] * 8 + ["stuck", "flipped"]),
-        _trials_file(tmp_path, "terrain", ["reached"] * 5 + ["stuck"] * 4 + ["no_path"]),
-        _trials_file(tmp_path, "straight", ["reached"] * 2 + ["stuck"] * 8),
+        _trials_file(tmp_path, "network", net, walked=[R, R, R, R, R, None, None, G, None, None]),
+        _trials_file(
+            tmp_path,
+            "network_open",
+            [R, R, R, R, R, N, N, S, N, "no_path"],
+            walked=net_walk,
+            predicted=[0.9, 0.9, 0.9, 0.8, 0.8, 0.3, 0.1, 0.2, 0.1, None],
+        ),
+        _trials_file(tmp_path, "terrain", [R, R, S, S, R, S, S, S, S, "no_path"]),
+        _trials_file(tmp_path, "straight", [R, S, S, S, S, S, F, S, S, S]),
     ]
-    s = summarise(files, str(tmp_path / "s.json"), str(tmp_path / "s.csv"))
+    s = summarise(files, str(tmp_path / "s.json"), str(tmp_path / "s.csv"), min_walks=3)
+    assert s["classes"] == {"feasible": 6, "infeasible": 3, "unknown": 1}
     rows = {(r["method"], r["map"]): r for r in s["rows"]}
-    net = rows[("network", "all")]
-    assert net["success"] == 0.8 and (net["stuck"], net["flipped"]) == (1, 1)
-    # Wilson 95 % interval of 8 / 10 (textbook value 0.490 .. 0.943).
-    assert net["success_lo"] == pytest.approx(0.4902, abs=1e-3)
-    assert net["success_hi"] == pytest.approx(0.9433, abs=1e-3)
-    assert rows[("terrain", "m1")]["no_path"] == 1
-    assert wilson(0, 0) == (None, None)
-    gap = s["paired_success_gap"]["network-terrain"]
-    assert gap["gap"] == pytest.approx(0.3) and gap["gap_lo"] <= 0.3 <= gap["gap_hi"]
-    assert s["paired_success_gap"]["network-straight"]["gap"] == pytest.approx(0.6)
+    n = rows[("network", "all")]
+    assert n["success_feasible"]["k"] == 5 and n["success_feasible"]["n"] == 6
+    # Wilson 95 % interval of 5 / 6 (textbook value 0.436 .. 0.970).
+    assert n["success_feasible"]["lo"] == pytest.approx(0.4365, abs=1e-3)
+    assert n["correct_refusal"]["rate"] == 1.0  # refused 6 and 8, gave up on 7
+    assert n["false_refusal"]["rate"] == pytest.approx(1 / 6)  # pair 5 was reachable
+    assert n["score"]["rate"] == pytest.approx(8 / 9)
+    assert n["spl"] == pytest.approx(5 / 6 * 3.0 / 4.0)
+    assert n["gave_up"] == 1 and n["refused"] == 3
+    t = rows[("terrain", "all")]
+    assert t["score"]["rate"] == pytest.approx(3 / 9) and t["correct_refusal"]["rate"] == 0.0
+    gap = s["paired"]["network-terrain"]
+    assert gap["pairs"] == 9 and gap["gap"] == pytest.approx(5 / 9)
+    assert gap["gap_lo"] <= gap["gap"] <= gap["gap_hi"]
+    assert gap["success_gap"] == pytest.approx(2 / 6)
+    # Calibration over every walk with a prediction (refused plans walked included).
+    o = rows[("network_open", "all")]
+    assert o["reliability"]["n"] == 9
+    pred = np.array([0.9, 0.9, 0.9, 0.8, 0.8, 0.3, 0.1, 0.2, 0.1])
+    hit = np.array([1, 1, 1, 1, 1, 1, 0, 0, 0], float)
+    assert o["ece"] == pytest.approx(reliability(pred, hit)["ece"])
+    assert reliability(np.array([0.25, 0.75]), np.array([0.0, 1.0]))["ece"] == pytest.approx(0.25)
     csv_text = (tmp_path / "s.csv").read_text().splitlines()
-    assert csv_text[0].startswith("method,map,trials,reached,success")
-    assert len(csv_text) == 1 + 6
+    assert "success_feasible_lo" in csv_text[0] and len(csv_text) == 1 + 8
 
     import mlflow
 
@@ -465,11 +499,135 @@ def test_summary_rates_intervals_and_mlflow(tmp_path):
     run = client.create_run(exp)
     logged = log_summary_to_mlflow(str(tmp_path / "s.json"), uri, run.info.run_id)
     got = client.get_run(run.info.run_id).data.metrics
-    assert got["plan_success_network"] == pytest.approx(0.8)
-    assert got["plan_success_straight_m1"] == pytest.approx(0.2)
-    assert got["plan_gap_network_vs_terrain"] == pytest.approx(0.3)
+    assert got["plan_success_feasible_network"] == pytest.approx(5 / 6)
+    assert got["plan_correct_refusal_network_m1"] == pytest.approx(1.0)
+    assert got["plan_gap_network_vs_terrain"] == pytest.approx(5 / 9)
+    assert got["plan_pairs_infeasible"] == 3
     assert set(logged) <= set(got)
     assert client.list_artifacts(run.info.run_id, "plan")[0].path == "plan/s.json"
+
+
+def test_feasibility_needs_enough_walks():
+    t = [{"map": "m", "pair": 0, "walked_outcome": o} for o in ("stuck", "flipped")]
+    assert feasibility(t, 3) == {("m", 0): "unknown"}
+    assert feasibility(t, 2) == {("m", 0): "infeasible"}
+    assert feasibility(t + [{"map": "m", "pair": 0, "walked_outcome": "reached"}], 3) == {
+        ("m", 0): "feasible"
+    }
+
+
+# ------------------------------------------------------------------ refusal and tuning
+
+
+def test_a_plan_predicted_to_fail_is_refused_with_its_reason(gap_world):
+    """Only through the wall (p = 0.05): the path exists, its predicted success is far
+    below the threshold, so the answer is no path, the reason given and the path kept."""
+    pc = _cfg()["plan"]
+    walled = _synthetic_maps(_wall_map(gap=None))
+    start, goal = (1.0, 8.0, 0.0), (11.0, 8.0)
+    said = Planner(walled, pc, SuccessModel(), 0.3).plan(start, goal)
+    assert said.status == "no path" and said.refused
+    assert "below plan.min_success 0.300" in said.reason
+    assert said.predicted_success < 0.05 and said.waypoints
+    _, maps = gap_world
+    yes = Planner(maps, pc, SuccessModel(), 0.3).plan(start, goal)
+    assert yes.status == "path" and not yes.refused
+    assert yes.predicted_success == pytest.approx(yes.path_probability)
+    # The success model maps the path probability: Platt scaling, identity at (0, 1).
+    assert SuccessModel(0.0, 1.0)(0.2) == pytest.approx(0.2)
+    assert SuccessModel(1.0, 1.0)(0.5) == pytest.approx(1 / (1 + math.exp(-1)))
+    # planner_for takes the tuned threshold unless the config fixes one.
+    tuning = {
+        "methods": {
+            "network": {
+                "cost": {"failure_m": 10.0},
+                "calibration": {"a": 0.5, "b": 2.0},
+                "min_success": 0.7,
+            }
+        }
+    }
+    auto = lattice.planner_for(_cfg(), "network", maps, tuning)
+    assert auto.min_success == 0.7 and auto.cfg["cost"]["failure_m"] == 10.0
+    assert auto.success == SuccessModel(0.5, 2.0)
+    fixed = lattice.planner_for(_cfg(min_success=0.2), "network", maps, tuning)
+    assert fixed.min_success == 0.2
+
+
+def test_tuning_fits_the_success_model_and_threshold_on_walks(tmp_path):
+    """Walks whose success follows q^0.5 (the maps' path probability too pessimistic):
+    Platt scaling recovers it, the threshold separates the outcomes, and the variant with
+    more right decisions wins."""
+    rng = np.random.default_rng(0)
+    q = rng.uniform(0.01, 0.99, 400)
+    hit = (rng.uniform(size=400) < np.sqrt(q)).astype(float)
+    m = tune.fit_platt(q, hit)
+    assert m.b < 1.0  # flatter than q itself
+    assert reliability(m(q), hit)["ece"] < reliability(q, hit)["ece"]
+    t, right = tune.choose_threshold(np.array([0.1, 0.2, 0.8, 0.9]), np.array([0, 0, 1, 1.0]))
+    assert 0.2 < t <= 0.8 and right == 1.0
+    files = []
+    for map_name in ("train_a", "train_b"):
+        trials = []
+        for v in (0, 1):
+            for i in range(20):
+                qi = 0.05 + 0.045 * i
+                reached = (qi > 0.5) if v == 0 else (i % 2 == 0)  # variant 0 is informative
+                trials.append(
+                    {
+                        "pair": i,
+                        "variant": v,
+                        "path_probability": qi,
+                        "walked_outcome": "reached" if reached else "stuck",
+                    }
+                )
+        f = tmp_path / f"{map_name}.json"
+        write_json(f, {"map": map_name, "method": "network", "tune": True, "trials": trials})
+        files.append(str(f))
+    cfg = _cfg(tune={"failure_m": [10.0, 40.0]})
+    res = tune.tune(files, cfg)
+    net = res["methods"]["network"]
+    assert net["variant"] == 0 and net["cost"] == {"failure_m": 10.0}
+    assert net["right_decisions"] == 1.0
+    assert 0.2 < net["min_success"] < 0.8
+    assert len(res["sweep"]) == 2
+    with pytest.raises(DataError, match="not a tuning trials file"):
+        write_json(tmp_path / "x.json", {"map": "m", "method": "network", "trials": []})
+        tune.tune([str(tmp_path / "x.json")], cfg)
+
+
+# ------------------------------------------------------------------ closed loop
+
+
+def test_closed_loop_replans_round_the_wall_from_where_the_robot_is(gap_world):
+    """Sent along the straight line into the wall, the closed-loop walk replans from its
+    pose every replan_s and reaches the goal through the gap; with a threshold no plan
+    can meet it gives up at the first replan instead of walking into the wall."""
+    hm, maps = gap_world
+    cfg = _cfg(time_limit_s=50.0, replan_s=2.0)
+    pc = cfg["plan"]
+    start, goal = (1.0, 6.0, 0.0), (11.0, 6.0)
+    line = np.array([start[:2], goal])
+    c, k = _sim(hm)
+    paths = []
+    ok = walk(k, None, hm, line, goal, cfg, replan=replanner(Planner(maps, pc), goal, None, paths))
+    paths_no = []
+    no = walk(
+        k,
+        None,
+        hm,
+        line,
+        goal,
+        cfg,
+        replan=replanner(Planner(maps, pc, SuccessModel(), 0.999), goal, None, paths_no),
+    )
+    c.disconnect()
+    assert ok["outcome"] == "reached", ok
+    assert len(ok["replans"]) >= 2 and all(p is not None for p in paths)
+    first = np.array(paths[0])
+    at_wall = first[(first[:, 0] > 5.9) & (first[:, 0] < 6.3)]
+    assert len(at_wall) and ((at_wall[:, 1] > 4.0) & (at_wall[:, 1] < 5.5)).all()
+    assert no["outcome"] == "gave_up" and len(no["replans"]) == 1
+    assert no["time_s"] == pytest.approx(pc["replan_s"])
 
 
 def _job_counts(stdout: str) -> dict[str, int]:
@@ -485,15 +643,19 @@ def _job_counts(stdout: str) -> dict[str, int]:
 
 
 def test_plan_rules_in_real_snakemake(tmp_path):
-    """The planning stage on the small config's test map: its own jobs only (no
-    simulation campaign, no training; the MLflow store for the summary's child run),
-    shadowed (every file declared), and a change of the time limit reruns the trials, not
-    the pairs or the plans."""
+    """The navigation stage on the small config's test map with the terrain-only cost:
+    tuning walks on a training map choose its threshold (no simulation campaign, no
+    training; the MLflow store for the child runs), shadowed (every file declared); a
+    change of the replan period reruns the walks, not the pairs or the tuning."""
     work = copy_project(tmp_path)
     override = {
         "results": "results/plan",
         "shadow": "minimal",
-        "plan": {"methods": ["straight", "terrain"], "pairs_per_map": 1},
+        "plan": {
+            "methods": ["straight", "terrain", "terrain_open"],
+            "pairs_per_map": 1,
+            "tune": {"maps": ["small_bumps"], "pairs_per_map": 2, "failure_m": [20.0]},
+        },
     }
     (work / "plan.yaml").write_text(yaml.safe_dump(override))
     args = ["plan_all", "--cores", "2", "--configfile", "tests/configs/small.yaml", "plan.yaml"]
@@ -501,11 +663,12 @@ def test_plan_rules_in_real_snakemake(tmp_path):
     assert dry.returncode == 0, dry.stdout[-3000:] + dry.stderr[-3000:]
     assert _job_counts(dry.stdout) == {
         "mlflow_init": 1,
-        "terrain": 1,
-        "plan_pairs": 1,
-        "terrain_maps": 1,
-        "plan": 2,
-        "plan_trials": 2,
+        "terrain": 2,
+        "plan_pairs": 2,
+        "terrain_maps": 2,
+        "plan_tune_walks": 1,
+        "plan_tune": 1,
+        "navigate": 3,
         "plan_summary": 1,
         "plan_figure": 1,
         "plan_gif": 1,
@@ -514,27 +677,34 @@ def test_plan_rules_in_real_snakemake(tmp_path):
     run = snakemake(work, *args)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-5000:]
     out = work / "results/plan/plan"
+    tuning = read_json(out / "tuning/terrain.json")
+    assert set(tuning["methods"]) == {"terrain"}
+    plans = read_json(out / "small_test/terrain/plans.json")
+    assert plans["min_success"] == tuning["methods"]["terrain"]["min_success"]
     summary = read_json(out / "summary.json")
-    methods = {r["method"] for r in summary["rows"]}
-    assert methods == {"straight", "terrain"}
-    assert all(r["trials"] == 1 for r in summary["rows"])
+    assert {r["method"] for r in summary["rows"]} == {"straight", "terrain", "terrain_open"}
+    assert all(r["pairs"] == 1 for r in summary["rows"])
     import mlflow
 
-    runs = mlflow.MlflowClient(f"sqlite:///{work}/results/plan/mlflow.db").search_runs(
-        ["1"], "tags.`krocktrav.role` = 'plan-benchmark'"
-    )
-    assert len(runs) == 1 and "plan_success_terrain" in runs[0].data.metrics
+    client = mlflow.MlflowClient(f"sqlite:///{work}/results/plan/mlflow.db")
+    bench = client.search_runs(["1"], "tags.`krocktrav.role` = 'plan-benchmark'")
+    assert len(bench) == 1 and "plan_score_terrain" in bench[0].data.metrics
+    assert bench[0].data.params["replan_s"] == "2.0"
+    tuned = client.search_runs(["1"], "tags.`krocktrav.role` = 'plan-tuning'")
+    assert len(tuned) == 1 and "terrain.min_success" in tuned[0].data.params
+    assert tuning["methods"]["terrain"]["walks"] > 0
     df, meta = read_mcap(out / "small_test/terrain/trials.mcap")
     assert meta["job"]["map"] == "small_test" and len(meta["trials"]) == 1
     assert (out / "small_test/paths.png").stat().st_size > 10_000
+    assert (out / "reliability.png").stat().st_size > 5_000
     from PIL import Image
 
     assert Image.open(out / "walk.gif").n_frames > 5
-    override["plan"]["time_limit_s"] = 30.0
+    override["plan"]["replan_s"] = 3.0
     (work / "plan.yaml").write_text(yaml.safe_dump(override))
     again = snakemake(work, "-n", *args)
     assert _job_counts(again.stdout) == {
-        "plan_trials": 2,
+        "navigate": 3,
         "plan_summary": 1,
         "plan_figure": 1,
         "plan_gif": 1,
@@ -545,37 +715,31 @@ def test_plan_rules_in_real_snakemake(tmp_path):
 def test_a_map_without_pairs_goes_through_every_step(tmp_path):
     """A map with no hard ground gets no pairs: plans, trials, summary and figure still
     come out (empty), not an error."""
+    from krocktrav.nav.figures import paths_figure
+
     hm = _flat_map()
     hm.save(tmp_path / "flat.npy")
-    cfg = _cfg()
+    cfg = _cfg(min_success=0.5)
     pairs = make_pairs(hm, "flat", cfg["plan"])
     assert pairs["found"] == 0
     write_json(tmp_path / "pairs.json", pairs)
     maps = terrain_maps(hm, cfg["plan"]["terrain"], 5, 8)
-    save_oriented_maps(maps, tmp_path / "tm", map="flat", method="terrain")
-    from krocktrav.use import plan as uplan
-    from krocktrav.use.plan_figures import paths_figure
-
-    uplan.run(
+    oriented_maps.save(maps, tmp_path / "tm", map="flat", method="terrain")
+    out = navigate.run(
         cfg,
-        "flat",
-        "terrain",
-        str(tmp_path / "plans.json"),
-        str(tmp_path / "pairs.json"),
-        str(tmp_path / "tm/headings.npy"),
-        str(tmp_path / "tm/travmap.json"),
+        map_name="flat",
+        method="terrain",
+        heightmap=str(tmp_path / "flat.npy"),
+        pairs_path=str(tmp_path / "pairs.json"),
+        out_plans=str(tmp_path / "plans.json"),
+        out_mcap=str(tmp_path / "t.mcap"),
+        out_trials=str(tmp_path / "t.json"),
+        maps_npy=str(tmp_path / "tm/headings.npy"),
+        maps_info=str(tmp_path / "tm/travmap.json"),
     )
-    assert read_json(tmp_path / "plans.json")["pairs"] == []
-    trials = run_trials(
-        cfg,
-        str(tmp_path / "flat.npy"),
-        str(tmp_path / "plans.json"),
-        str(tmp_path / "t.mcap"),
-        str(tmp_path / "t.json"),
-    )
-    assert trials == []
+    assert read_json(tmp_path / "plans.json")["pairs"] == [] and out["trials"] == []
     s = summarise([str(tmp_path / "t.json")], str(tmp_path / "s.json"), str(tmp_path / "s.csv"))
-    assert [(r["map"], r["trials"], r["success"]) for r in s["rows"]] == [
+    assert [(r["map"], r["pairs"], r["success"]) for r in s["rows"]] == [
         ("flat", 0, None),
         ("all", 0, None),
     ]
@@ -586,5 +750,19 @@ def test_a_map_without_pairs_goes_through_every_step(tmp_path):
         [str(tmp_path / "plans.json")],
         [str(tmp_path / "t.mcap")],
         str(tmp_path / "paths.png"),
+        trial_files=[str(tmp_path / "t.json")],
     )
     assert (tmp_path / "paths.png").stat().st_size > 5000
+    with pytest.raises(DataError, match="min_success is 'auto' and no tuning file"):
+        navigate.run(
+            _cfg(),
+            map_name="flat",
+            method="terrain",
+            heightmap=str(tmp_path / "flat.npy"),
+            pairs_path=str(tmp_path / "pairs.json"),
+            out_plans=str(tmp_path / "p2.json"),
+            out_mcap=str(tmp_path / "t2.mcap"),
+            out_trials=str(tmp_path / "t2.json"),
+            maps_npy=str(tmp_path / "tm/headings.npy"),
+            maps_info=str(tmp_path / "tm/travmap.json"),
+        )

@@ -50,5 +50,7 @@ plan:  # small_test is 7 x 7 m of bumps: shorter pairs nearer the edge, shorter 
   max_distance_m: 3.5
   edge_margin_m: 1.0
   easy_above: 0.8
-  clear_m: 0.6
+  clear_m: 0.4
   time_limit_s: 20.0
+  # The threshold and success model chosen on one training map, one cost variant.
+  tune: {maps: [small_bumps], pairs_per_map: 2, failure_m: [20.0]}

@@ -212,74 +212,110 @@ def _explain(a):
 
 def _plan_pairs(a):
     from krocktrav import config
-    from krocktrav.use import plan_bench
+    from krocktrav.nav import bench
 
-    plan_bench.write_pairs(config.load(a.config), a.map, a.heightmap, a.out)
+    bench.write_pairs(config.load(a.config), a.map, a.heightmap, a.out)
 
 
 def _terrain_maps(a):
     from krocktrav import config
-    from krocktrav.use.plan import save_oriented_maps
-    from krocktrav.use.terrain_cost import terrain_maps
+    from krocktrav.nav.terrain_cost import terrain_maps
+    from krocktrav.use import oriented_maps
     from krocktrav.world.heightmap import Heightmap
 
     pc = config.load(a.config)["plan"]
     maps = terrain_maps(Heightmap.load(a.heightmap), pc["terrain"], pc["stride_px"], pc["headings"])
-    save_oriented_maps(maps, a.out_dir, map=a.map, method="terrain", terrain=pc["terrain"])
+    oriented_maps.save(maps, a.out_dir, map=a.map, method="terrain", terrain=pc["terrain"])
 
 
 def _truth_maps(a):
     from krocktrav import config
-    from krocktrav.use import truth_maps
+    from krocktrav.nav import truth_maps
 
     truth_maps.run(config.load(a.config), a.map, a.heightmap, a.calibration, a.out_dir)
 
 
 def _plan(a):
     from krocktrav import config
-    from krocktrav.use import plan
+    from krocktrav.nav import lattice
 
-    plan.run(
+    lattice.run(
         config.load(a.config),
-        a.map,
-        a.method,
-        a.out,
-        a.pairs,
-        a.maps,
-        a.maps_info,
-        a.start,
-        a.goal,
+        map_name=a.map,
+        method=a.method,
+        out=a.out,
+        pairs_path=a.pairs,
+        maps_npy=a.maps,
+        maps_sidecar=a.maps_info,
+        start=a.start,
+        goal=a.goal,
+        tuning_path=a.tuning,
     )
+
+
+def _navigate(a):
+    from krocktrav import config
+    from krocktrav.nav import navigate
+
+    navigate.run(
+        config.load(a.config),
+        map_name=a.map,
+        method=a.method,
+        heightmap=a.heightmap,
+        pairs_path=a.pairs,
+        out_plans=a.out_plans,
+        out_mcap=a.out_mcap,
+        out_trials=a.out,
+        maps_npy=a.maps,
+        maps_info=a.maps_info,
+        tuning_path=a.tuning,
+        tune=a.tune,
+    )
+
+
+def _plan_tune(a):
+    from krocktrav import config
+    from krocktrav.nav import tune
+
+    tune.run(config.load(a.config), a.trials, a.out, a.study)
 
 
 def _plan_trials(a):
     from krocktrav import config
-    from krocktrav.sim import walk
+    from krocktrav.nav import walk
 
     walk.run_trials(config.load(a.config), a.heightmap, a.plans, a.out_mcap, a.out)
 
 
 def _plan_summary(a):
-    from krocktrav.use import plan_bench
+    from krocktrav import config
+    from krocktrav.nav import bench, figures
 
-    plan_bench.summarise(a.trials, a.out, a.csv)
+    pc = config.load(a.config)["plan"]
+    bench.summarise(a.trials, a.out, a.csv, min_walks=pc["infeasible_walks"])
+    figures.reliability_figure(a.out, a.reliability)
     if a.study:
-        from krocktrav.use import plan_mlflow
+        from krocktrav.nav import record
 
-        plan_mlflow.log_to_study(a.out, a.study)
+        params = {k: pc[k] for k in ("methods", "min_success", "replan_s", "pairs_per_map")}
+        params["tuning"] = " ".join(a.tuning)
+        record.log_to_study(a.out, a.study, params, [a.reliability])
 
 
 def _plan_figure(a):
-    from krocktrav.use import plan_figures
+    from krocktrav.nav import figures
 
-    plan_figures.paths_figure(a.heightmap, a.maps, a.maps_info, a.plans, a.trials, a.out)
+    figures.paths_figure(
+        a.heightmap, a.maps, a.maps_info, a.plans, a.trials, a.out, trial_files=a.trial_json
+    )
 
 
 def _plan_gif(a):
     from krocktrav import config
-    from krocktrav.sim import render
+    from krocktrav.nav import gif
 
-    render.render_trial(config.load(a.config), a.heightmap, a.plans, a.pair, a.out)
+    cfg = config.load(a.config)
+    gif.render_trial(cfg, a.heightmap, a.plans, a.pair, a.out, a.maps, a.maps_info, a.tuning)
 
 
 def _check_config(a):
@@ -493,13 +529,34 @@ def parser() -> argparse.ArgumentParser:
     s = cmd("plan", _plan, "plan paths on oriented traversability maps")
     s.add_argument("--config", required=True)
     s.add_argument("--map", required=True, help="the map's name (recorded in the output)")
-    s.add_argument("--method", required=True, choices=["network", "straight", "terrain", "truth"])
+    s.add_argument("--method", required=True, help="a plan.methods entry (nav.navigate)")
     s.add_argument("--pairs", help="pairs.json (else --start and --goal)")
+    s.add_argument("--tuning", help="plan/tuning.json: cost, success model, threshold")
     s.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW"))
     s.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"))
     s.add_argument("--maps", help="oriented maps headings.npy (not for straight)")
     s.add_argument("--maps-info", help="their JSON sidecar (travmap.json)")
     s.add_argument("--out", required=True, help="plans.json")
+
+    s = cmd("navigate", _navigate, "plan a map's pairs with one method and walk the plans")
+    s.add_argument("--config", required=True)
+    s.add_argument("--map", required=True)
+    s.add_argument("--method", required=True, help="a plan.methods entry (nav.navigate)")
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--pairs", required=True, help="pairs.json")
+    s.add_argument("--maps", help="oriented maps headings.npy (not for straight)")
+    s.add_argument("--maps-info", help="their JSON sidecar (travmap.json)")
+    s.add_argument("--tuning", help="plan/tuning.json (the parameters chosen on training maps)")
+    s.add_argument("--tune", action="store_true", help="a tuning job: every cost variant")
+    s.add_argument("--out-plans", required=True, help="plans.json")
+    s.add_argument("--out-mcap", required=True, help="trials.mcap")
+    s.add_argument("--out", required=True, help="trials.json")
+
+    s = cmd("plan-tune", _plan_tune, "choose the planner's parameters on training-map walks")
+    s.add_argument("--config", required=True)
+    s.add_argument("--trials", nargs="+", required=True, help="tuning trials.json files")
+    s.add_argument("--out", required=True, help="tuning/<kind>.json")
+    s.add_argument("--study", help="study.json: log the sweep to a child run of it")
 
     s = cmd("plan-trials", _plan_trials, "walk planned paths in PyBullet, log to MCAP")
     s.add_argument("--config", required=True)
@@ -508,11 +565,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out-mcap", required=True)
     s.add_argument("--out", required=True, help="trials.json")
 
-    s = cmd("plan-summary", _plan_summary, "success, time and length per method and map")
+    s = cmd("plan-summary", _plan_summary, "feasibility, success, refusals, SPL, calibration")
+    s.add_argument("--config", required=True)
     s.add_argument("--trials", nargs="+", required=True, help="trials.json files")
     s.add_argument("--out", required=True, help="summary.json")
     s.add_argument("--csv", required=True, help="summary.csv")
-    s.add_argument("--study", help="study.json: log the success rates to a child run of it")
+    s.add_argument("--reliability", required=True, help="reliability diagram PNG")
+    s.add_argument("--tuning", nargs="*", default=[], help="tuning/<kind>.json the plans used")
+    s.add_argument("--study", help="study.json: log the benchmark to a child run of it")
 
     s = cmd("plan-figure", _plan_figure, "planned and walked paths over the minimum map")
     s.add_argument("--heightmap", required=True)
@@ -520,6 +580,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--maps-info", required=True)
     s.add_argument("--plans", nargs="+", required=True, help="plans.json of each method")
     s.add_argument("--trials", nargs="*", default=[], help="trials.mcap of each method")
+    s.add_argument("--trial-json", nargs="*", default=[], help="trials.json of each method")
     s.add_argument("--out", required=True, help="PNG")
 
     s = cmd("plan-gif", _plan_gif, "animated GIF of one planned walk (TinyRenderer)")
@@ -527,6 +588,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--heightmap", required=True)
     s.add_argument("--plans", required=True)
     s.add_argument("--pair", type=int, default=0)
+    s.add_argument("--maps", help="the method's oriented maps (closed loop: it replans)")
+    s.add_argument("--maps-info")
+    s.add_argument("--tuning", help="plan/tuning.json")
     s.add_argument("--out", required=True, help="GIF")
     return p
 

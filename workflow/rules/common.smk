@@ -11,6 +11,7 @@ from krocktrav import config as kconfig
 from krocktrav import deps as kdeps
 from krocktrav.data import dataset as kdataset
 from krocktrav.errors import KrockError
+from krocktrav.nav.methods import METHODS, TRIAL_KEYS
 from krocktrav.sim.robot import resolve_urdf
 from krocktrav.world import spec as kspec
 
@@ -226,10 +227,18 @@ def travmap_map(wildcards):
     }
 
 
-# Planning (rules/plan.smk): the test maps planned on, the methods, and the keys each
-# rule depends on.
+# Navigation (rules/plan.smk): the test maps planned on, the training maps the planner's
+# parameters are chosen on, the methods, and the keys each rule depends on.
 PLAN = config["plan"]
 PLAN_MAPS = kdataset.match(ROLES["test"], PLAN["maps"])
+PLAN_METHODS = PLAN["methods"]
+# Map kinds whose threshold and success model come from the training maps (nav.tune).
+TUNE_KINDS = sorted(
+    {METHODS[m][0] for m in PLAN_METHODS} & {"network", "terrain"}
+    if PLAN["min_success"] == "auto"
+    else set()
+)
+TUNE_MAPS = kdataset.match(ROLES["train"], PLAN["tune"]["maps"]) if TUNE_KINDS else []
 
 
 def plan_maps():
@@ -240,21 +249,31 @@ def plan_maps():
             f"config: key 'plan.maps': {PLAN['maps']} match no test map (maps.test: "
             f"{ROLES['test']})"
         )
+    if TUNE_KINDS and not TUNE_MAPS:
+        raise WorkflowError(
+            f"config: key 'plan.tune.maps': {PLAN['tune']['maps']} match no training map "
+            "(plan.min_success 'auto' chooses the threshold on them)"
+        )
     return PLAN_MAPS
 
 
-PLAN_METHODS = PLAN["methods"]
 # The maps drawn behind the paths, and the plan shown walking in the GIF.
 PLAN_BACKGROUND = next(
-    (m for m in ("network", "terrain", "truth") if m in PLAN_METHODS), None
+    (
+        k
+        for k in ("network", "terrain", "truth")
+        if k in {METHODS[m][0] for m in PLAN_METHODS}
+    ),
+    None,
 )
 PLAN_GIF_METHOD = next((m for m in PLAN_METHODS if m != "straight"), PLAN_METHODS[0])
 
 
-def plan_cfg(keys, *sections):
+def plan_cfg(keys, *sections, **override):
     """Only the plan keys a rule uses (and whole sections), as one shell-quoted JSON
     argument: changing the time limit does not redraw the pairs."""
-    obj = {"plan": {k: PLAN[k] for k in keys}, **{s: config[s] for s in sections}}
+    plan = {k: PLAN[k] for k in keys} | override
+    obj = {"plan": plan, **{s: config[s] for s in sections}}
     return shlex.quote(json.dumps(obj, sort_keys=True))
 
 
@@ -269,25 +288,63 @@ PAIR_KEYS = [
     "clear_m",
     "terrain",
 ]
-TRIAL_KEYS = ["tolerance_m", "time_limit_s", "stuck_s", "stuck_m", "lookahead_m"]
+LATTICE_KEYS = [
+    "step_m",
+    "turn_radius_m",
+    "tolerance_m",
+    "clearance_m",
+    "start_heading",
+    "cost",
+    "min_success",
+]
+NAV_KEYS = LATTICE_KEYS + list(TRIAL_KEYS)
+# Tuning walks are open loop and walk every plan: no replan period, no threshold; of
+# plan.tune only the cost variants (a tuning map added walks only that map).
+TUNE_WALK_KEYS = [k for k in NAV_KEYS if k not in ("replan_s", "min_success")]
+TUNE_VARIANTS = {"failure_m": PLAN["tune"]["failure_m"]}
+
+
+def pair_cfg(wildcards):
+    """A tuning map's pairs are as many as plan.tune says."""
+    if wildcards.map in TUNE_MAPS and wildcards.map not in PLAN_MAPS:
+        return plan_cfg(PAIR_KEYS, pairs_per_map=PLAN["tune"]["pairs_per_map"])
+    return plan_cfg(PAIR_KEYS)
 
 
 def oriented_maps(method, map_name):
     """The oriented maps a method plans on: the network's traversability maps (rule
-    travmap, issue 13) or the ones the plan stage makes (terrain, truth)."""
-    if method == "straight":
+    travmap) or the ones the plan stage makes (terrain, truth)."""
+    kind = METHODS[method][0]
+    if kind is None:
         return {}
     base = (
         f"{R}/travmap/{map_name}"
-        if method == "network"
-        else f"{R}/plan/{map_name}/{method}_maps"
+        if kind == "network"
+        else f"{R}/plan/{map_name}/{kind}_maps"
     )
     return {"maps": f"{base}/headings.npy", "maps_info": f"{base}/travmap.json"}
 
 
+def method_inputs(method, map_name):
+    """A test-map job's maps and, for a tuned kind, the parameters chosen on training maps."""
+    out = oriented_maps(method, map_name)
+    if METHODS[method][0] in TUNE_KINDS:
+        out["tuning"] = f"{R}/plan/tuning/{METHODS[method][0]}.json"
+    return out
+
+
 PLAN_TARGETS = (
-    [f"{R}/plan/summary.json", f"{R}/plan/summary.csv", f"{R}/plan/walk.gif"]
+    [
+        f"{R}/plan/summary.json",
+        f"{R}/plan/summary.csv",
+        f"{R}/plan/reliability.png",
+        f"{R}/plan/walk.gif",
+    ]
     + expand(f"{R}/plan/{{map}}/paths.png", map=PLAN_MAPS)
     if PLAN_BACKGROUND
-    else [f"{R}/plan/summary.json", f"{R}/plan/summary.csv"]
+    else [
+        f"{R}/plan/summary.json",
+        f"{R}/plan/summary.csv",
+        f"{R}/plan/reliability.png",
+    ]
 )

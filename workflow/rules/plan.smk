@@ -1,11 +1,13 @@
-# Planning on the traversability maps and walking the plans in the simulator
-# (docs/planning.md): per plan map, seeded start/goal pairs; per map and method, the
-# plans and their trials in PyBullet (one job each, like the campaign's); one summary.
-# Target: plan_all in the Snakefile (PLAN_TARGETS; not yet in `all`). Helpers in common.smk.
+# Navigation on the traversability maps (docs/planning.md): seeded start/goal pairs per
+# map; on the training maps, tuning walks that choose each map kind's success model and
+# threshold (plan/tuning/<kind>.json); on the test maps, per map and method, the plans
+# and their walks in PyBullet (closed loop: replanning as the robot walks); one summary,
+# figures.
 
 
 wildcard_constraints:
-    method="network|straight|terrain|truth",
+    method="|".join(METHODS),
+    kind="network|terrain",
 
 
 rule plan_pairs:
@@ -17,6 +19,8 @@ rule plan_pairs:
         f"{R}/plan/{{map}}/pairs.json",
     log:
         f"{R}/logs/plan_pairs/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/plan_pairs/{{map}}.tsv"
     group:
         "plan"
     shadow:
@@ -24,7 +28,7 @@ rule plan_pairs:
     conda:
         "../../envs/planning.yaml"
     params:
-        cfg=plan_cfg(PAIR_KEYS),
+        cfg=pair_cfg,
     shell:
         "krocktrav plan-pairs --config {params.cfg} --map {wildcards.map:q}"
         " --heightmap {input.heights:q} --out {output:q} > {log:q} 2>&1"
@@ -42,6 +46,8 @@ rule terrain_maps:
         info=f"{R}/plan/{{map}}/terrain_maps/travmap.json",
     log:
         f"{R}/logs/terrain_maps/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/terrain_maps/{{map}}.tsv"
     group:
         "plan"
     shadow:
@@ -97,58 +103,24 @@ rule truth_maps:
         " --out-dir {params.out_dir:q} > {log:q} 2>&1"
 
 
-rule plan:
+# Tuning walks on a training map: every cost variant of plan.tune, every plan walked open
+# loop (refused or not), for nav.tune.
+rule plan_tune_walks:
     input:
-        unpack(lambda w: oriented_maps(w.method, w.map)),
-        code=code("plan"),
+        unpack(lambda w: oriented_maps(w.kind, w.map)),
+        code=code("navigate"),
         pairs=f"{R}/plan/{{map}}/pairs.json",
-    output:
-        f"{R}/plan/{{map}}/{{method}}/plans.json",
-    log:
-        f"{R}/logs/plan/{{map}}/{{method}}.log",
-    group:
-        "plan"
-    shadow:
-        SHADOW
-    conda:
-        "../../envs/planning.yaml"
-    resources:
-        mem_mb=2000,
-    params:
-        cfg=plan_cfg(
-            [
-                "step_m",
-                "turn_radius_m",
-                "tolerance_m",
-                "clearance_m",
-                "start_heading",
-                "cost",
-            ]
-        ),
-        maps=lambda w, input: (
-            f"--maps {shlex.quote(input.maps)} --maps-info {shlex.quote(input.maps_info)}"
-            if "maps" in input.keys()
-            else ""
-        ),
-    shell:
-        "krocktrav plan --config {params.cfg} --map {wildcards.map:q} --method {wildcards.method}"
-        " --pairs {input.pairs:q} {params.maps} --out {output:q} > {log:q} 2>&1"
-
-
-rule plan_trials:
-    input:
-        code=code("plan-trials"),
-        plans=f"{R}/plan/{{map}}/{{method}}/plans.json",
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
         urdf=URDF,
     output:
-        mcap=f"{R}/plan/{{map}}/{{method}}/trials.mcap",
-        trials=f"{R}/plan/{{map}}/{{method}}/trials.json",
+        plans=f"{R}/plan/tune/{{map}}/{{kind}}/plans.json",
+        mcap=f"{R}/plan/tune/{{map}}/{{kind}}/trials.mcap",
+        trials=f"{R}/plan/tune/{{map}}/{{kind}}/trials.json",
     log:
-        f"{R}/logs/plan_trials/{{map}}/{{method}}.log",
+        f"{R}/logs/plan_tune_walks/{{map}}/{{kind}}.log",
     benchmark:
-        f"{R}/benchmarks/plan_trials/{{map}}/{{method}}.tsv"
+        f"{R}/benchmarks/plan_tune_walks/{{map}}/{{kind}}.tsv"
     group:
         "plan"
     shadow:
@@ -157,14 +129,87 @@ rule plan_trials:
         "../../envs/planning.yaml"
     threads: 1
     resources:
-        mem_mb=1500,
+        mem_mb=2000,
         runtime=30,
     params:
-        cfg=plan_cfg(TRIAL_KEYS, "simulation", "robot"),
+        cfg=plan_cfg(
+            TUNE_WALK_KEYS,
+            "simulation",
+            "robot",
+            tune=TUNE_VARIANTS,
+        ),
     shell:
-        "krocktrav plan-trials --config {params.cfg} --heightmap {input.heights:q}"
-        " --plans {input.plans:q} --out-mcap {output.mcap:q} --out {output.trials:q}"
-        " > {log:q} 2>&1"
+        "krocktrav navigate --tune --config {params.cfg} --map {wildcards.map:q}"
+        " --method {wildcards.kind} --heightmap {input.heights:q} --pairs {input.pairs:q}"
+        " --maps {input.maps:q} --maps-info {input.maps_info:q} --out-plans {output.plans:q}"
+        " --out-mcap {output.mcap:q} --out {output.trials:q} > {log:q} 2>&1"
+
+
+rule plan_tune:
+    input:
+        code=code("plan-tune"),
+        trials=expand(f"{R}/plan/tune/{{map}}/{{{{kind}}}}/trials.json", map=TUNE_MAPS),
+        study=f"{R}/mlflow/study.json",
+    output:
+        f"{R}/plan/tuning/{{kind}}.json",
+    log:
+        f"{R}/logs/plan_tune/{{kind}}.log",
+    benchmark:
+        f"{R}/benchmarks/plan_tune/{{kind}}.tsv"
+    group:
+        "plan"
+    shadow:
+        SHADOW
+    conda:
+        "../../envs/planning.yaml"
+    params:
+        cfg=plan_cfg([], tune=TUNE_VARIANTS),
+    shell:
+        "krocktrav plan-tune --config {params.cfg} --trials {input.trials:q}"
+        " --out {output:q} --study {input.study:q} > {log:q} 2>&1"
+
+
+rule navigate:
+    input:
+        unpack(lambda w: method_inputs(w.method, w.map)),
+        code=code("navigate"),
+        pairs=f"{R}/plan/{{map}}/pairs.json",
+        heights=f"{R}/terrain/{{map}}.npy",
+        meta=f"{R}/terrain/{{map}}.json",
+        urdf=URDF,
+    output:
+        plans=f"{R}/plan/{{map}}/{{method}}/plans.json",
+        mcap=f"{R}/plan/{{map}}/{{method}}/trials.mcap",
+        trials=f"{R}/plan/{{map}}/{{method}}/trials.json",
+    log:
+        f"{R}/logs/navigate/{{map}}/{{method}}.log",
+    benchmark:
+        f"{R}/benchmarks/navigate/{{map}}/{{method}}.tsv"
+    group:
+        "plan"
+    shadow:
+        SHADOW
+    conda:
+        "../../envs/planning.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    params:
+        cfg=plan_cfg(NAV_KEYS, "simulation", "robot"),
+        maps=lambda w, input: (
+            f"--maps {shlex.quote(input.maps)} --maps-info {shlex.quote(input.maps_info)}"
+            if "maps" in input.keys()
+            else ""
+        ),
+        tuning=lambda w, input: (
+            f"--tuning {shlex.quote(input.tuning)}" if "tuning" in input.keys() else ""
+        ),
+    shell:
+        "krocktrav navigate --config {params.cfg} --map {wildcards.map:q}"
+        " --method {wildcards.method} --heightmap {input.heights:q} --pairs {input.pairs:q}"
+        " {params.maps} {params.tuning} --out-plans {output.plans:q}"
+        " --out-mcap {output.mcap:q} --out {output.trials:q} > {log:q} 2>&1"
 
 
 rule plan_summary:
@@ -175,21 +220,34 @@ rule plan_summary:
             map=plan_maps(),
             method=PLAN_METHODS,
         ),
+        tuning=expand(f"{R}/plan/tuning/{{kind}}.json", kind=TUNE_KINDS),
         study=f"{R}/mlflow/study.json",
     output:
         summary=f"{R}/plan/summary.json",
         csv=f"{R}/plan/summary.csv",
+        reliability=report(
+            f"{R}/plan/reliability.png",
+            caption="../report/plan_reliability.rst",
+            category="10. Navigation",
+        ),
     log:
         f"{R}/logs/plan_summary.log",
+    benchmark:
+        f"{R}/benchmarks/plan_summary.tsv"
     group:
         "plan"
     shadow:
         SHADOW
     conda:
         "../../envs/planning.yaml"
+    params:
+        cfg=plan_cfg(
+            ["infeasible_walks", "methods", "min_success", "replan_s", "pairs_per_map"]
+        ),
     shell:
-        "krocktrav plan-summary --trials {input.trials:q} --out {output.summary:q}"
-        " --csv {output.csv:q} --study {input.study:q} > {log:q} 2>&1"
+        "krocktrav plan-summary --config {params.cfg} --trials {input.trials:q}"
+        " --out {output.summary:q} --csv {output.csv:q} --reliability {output.reliability:q}"
+        " --tuning {input.tuning:q} --study {input.study:q} > {log:q} 2>&1"
 
 
 rule plan_figure:
@@ -199,13 +257,23 @@ rule plan_figure:
         heights=f"{R}/terrain/{{map}}.npy",
         meta=f"{R}/terrain/{{map}}.json",
         plans=expand(f"{R}/plan/{{{{map}}}}/{{method}}/plans.json", method=PLAN_METHODS),
-        trials=expand(
+        mcaps=expand(
             f"{R}/plan/{{{{map}}}}/{{method}}/trials.mcap", method=PLAN_METHODS
         ),
+        trials=expand(
+            f"{R}/plan/{{{{map}}}}/{{method}}/trials.json", method=PLAN_METHODS
+        ),
     output:
-        f"{R}/plan/{{map}}/paths.png",
+        report(
+            f"{R}/plan/{{map}}/paths.png",
+            caption="../report/plan_paths.rst",
+            category="10. Navigation",
+            labels={"map": "{map}"},
+        ),
     log:
         f"{R}/logs/plan_figure/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/plan_figure/{{map}}.tsv"
     group:
         "plan"
     shadow:
@@ -214,21 +282,28 @@ rule plan_figure:
         "../../envs/planning.yaml"
     shell:
         "krocktrav plan-figure --heightmap {input.heights:q} --maps {input.maps:q}"
-        " --maps-info {input.maps_info:q} --plans {input.plans:q} --trials {input.trials:q}"
-        " --out {output:q} > {log:q} 2>&1"
+        " --maps-info {input.maps_info:q} --plans {input.plans:q} --trials {input.mcaps:q}"
+        " --trial-json {input.trials:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule plan_gif:
     input:
+        unpack(lambda w: method_inputs(PLAN_GIF_METHOD, plan_maps()[0])),
         code=code("plan-gif"),
         plans=lambda w: f"{R}/plan/{plan_maps()[0]}/{PLAN_GIF_METHOD}/plans.json",
         heights=lambda w: f"{R}/terrain/{plan_maps()[0]}.npy",
         meta=lambda w: f"{R}/terrain/{plan_maps()[0]}.json",
         urdf=URDF,
     output:
-        f"{R}/plan/walk.gif",
+        report(
+            f"{R}/plan/walk.gif",
+            caption="../report/plan_walk.rst",
+            category="10. Navigation",
+        ),
     log:
         f"{R}/logs/plan_gif.log",
+    benchmark:
+        f"{R}/benchmarks/plan_gif.tsv"
     group:
         "plan"
     shadow:
@@ -238,8 +313,17 @@ rule plan_gif:
     resources:
         mem_mb=1500,
     params:
-        cfg=plan_cfg(TRIAL_KEYS + ["gif_fps"], "simulation", "robot"),
+        cfg=plan_cfg(NAV_KEYS + ["gif_fps"], "simulation", "robot"),
         pair=PLAN["figure_pair"],
+        maps=lambda w, input: (
+            f"--maps {shlex.quote(input.maps)} --maps-info {shlex.quote(input.maps_info)}"
+            if "maps" in input.keys()
+            else ""
+        ),
+        tuning=lambda w, input: (
+            f"--tuning {shlex.quote(input.tuning)}" if "tuning" in input.keys() else ""
+        ),
     shell:
         "krocktrav plan-gif --config {params.cfg} --heightmap {input.heights:q}"
-        " --plans {input.plans:q} --pair {params.pair} --out {output:q} > {log:q} 2>&1"
+        " --plans {input.plans:q} --pair {params.pair} {params.maps} {params.tuning}"
+        " --out {output:q} > {log:q} 2>&1"

@@ -341,11 +341,42 @@ properties:
         description: glob patterns over the test maps (maps.test) to plan and walk on
       methods:
         type: array
-        items: {enum: [network, straight, terrain, truth]}
+        items: {enum: [network, network_open, straight, terrain, terrain_open, truth]}
         minItems: 1
         uniqueItems: true
-        default: [network, straight, terrain]
-        description: "network: plan on the model's oriented maps; straight: walk the straight line; terrain: plan on a slope and step cost from the heightmap (no learning); truth: plan on maps measured in the simulator (costly: plan.truth)"
+        default: [network, network_open, terrain, straight]
+        description: "network: plan on the model's oriented maps and replan every replan_s while walking (closed loop); network_open: the same maps, planned once (open loop: the gain of replanning is measured against it); terrain / terrain_open: a slope and step cost from the heightmap (no learning); truth: maps measured in the simulator, closed loop (the oracle; costly: plan.truth); straight: walk the straight line"
+      min_success:
+        description: "a plan predicted to succeed less often than this is refused (\"no path\", with the reason); auto: chosen per map kind on the training maps (plan.tune), never on the test maps"
+        default: auto
+        oneOf:
+          - {const: auto}
+          - {type: number, minimum: 0, maximum: 1}
+      replan_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 2.0, description: "closed loop: simulated seconds between replans from the robot's pose (a replan with no acceptable plan ends the walk: gave_up)"}
+      infeasible_walks:
+        type: integer
+        minimum: 1
+        default: 3
+        description: "a pair no walk reached is infeasible when at least this many walks (any method, refused plans walked for the record included) failed on it, else unknown"
+      tune:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the planner's parameters chosen on training maps: every cost variant's plans walked open loop; per map kind the success model (Platt scaling of the path probability), the threshold and the variant with the most right decisions (nav.tune)"
+        properties:
+          maps:
+            type: array
+            items: {type: string}
+            default: ["train_*_01", "train_*_02"]
+            description: glob patterns over the training maps (maps.train) to tune on
+          pairs_per_map: {type: integer, minimum: 1, maximum: 200, default: 8, description: seeded start/goal pairs per tuning map}
+          failure_m:
+            type: array
+            items: {type: number, minimum: 0}
+            minItems: 1
+            uniqueItems: true
+            default: [10.0, 40.0]
+            description: the cost variants, cost.failure_m values (the rest of plan.cost as set)
       pairs_per_map: {type: integer, minimum: 1, default: 2, description: seeded start/goal pairs per map}
       seed: {type: integer, minimum: 0, default: 0, description: seeds the start/goal pairs (with the map name)}
       min_distance_m: {type: number, exclusiveMinimum: 0, default: 3.0, description: shortest straight-line distance between a pair's start and goal}

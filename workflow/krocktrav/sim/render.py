@@ -7,12 +7,11 @@ follows the robot from behind and to the side.
 from __future__ import annotations
 
 import logging
-import math
 from pathlib import Path
 
 import numpy as np
 
-from krocktrav.sim.robot import PHYSICS_DT, Krock, configure_physics, resolve_urdf
+from krocktrav.sim.robot import PHYSICS_DT, Krock, configure_physics
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +36,7 @@ def _checker(client, size: float = 6.0, tile: float = 0.5) -> None:
         client.createMultiBody(0, -1, vis, batchPositions=pos)
 
 
-def _snapshot(
+def snapshot(
     client, target, yaw: float, pitch: float, distance: float, proj, size=None, shadow: int = 1
 ):
     """One TinyRenderer picture (PIL image) of the camera looking at `target`."""
@@ -80,7 +79,7 @@ def render_walk(urdf, gait: str, seconds: float, out_dir, fps: float) -> None:
             if i:
                 k.step(frame_dt)
             pos, _ = k.pose()
-            img = _snapshot(c, [pos[0] - 0.15, pos[1], 0.1], -35, -28, 1.3, proj)
+            img = snapshot(c, [pos[0] - 0.15, pos[1], 0.1], -35, -28, 1.3, proj)
             img.save(out / f"frame_{i:04d}.png")
             frames.append(img)
         frames[0].save(
@@ -100,7 +99,7 @@ _VIEW_SAMPLES = 200
 GIF_SPEEDUP = 4.0
 
 
-def _terrain_view(client, hm, bounds) -> None:
+def terrain_view(client, hm, bounds) -> None:
     """The terrain inside bounds (xmin, xmax, ymin, ymax) as a visible heightfield in a
     render-only client, subsampled to at most _VIEW_SAMPLES a side (TinyRenderer draws
     every triangle)."""
@@ -127,86 +126,3 @@ def _terrain_view(client, hm, bounds) -> None:
         basePosition=[x0 + (vx - 1) * res / 2, y0 + (vy - 1) * res / 2, (h.min() + h.max()) / 2],
     )
     client.changeVisualShape(body, -1, rgbaColor=[0.72, 0.66, 0.55, 1])
-
-
-def render_trial(cfg: dict, heightmap: str, plans_path: str, pair: int, out_gif: str) -> None:
-    """Re-run one trial of a plan file (the same simulation as its trial: deterministic)
-    and draw it into an animated GIF: the robot followed by the camera, the planned path
-    as a line of dots. Rendering happens in a second client that only mirrors the robot,
-    so the physics are those of the trial."""
-    import pybullet
-    from pybullet_utils.bullet_client import BulletClient
-
-    from krocktrav.io import atomic_path
-    from krocktrav.sim import walk
-    from krocktrav.world.heightfield import add_heightfield_tiles
-    from krocktrav.world.heightmap import Heightmap
-
-    plans = walk.load_plans(plans_path)
-    # The pair asked for if it has a path, else the first that has one.
-    with_path = [p for p in plans["pairs"] if p["status"] == "path"]
-    chosen = [p for p in with_path if p["pair"] == pair] + with_path
-    if not chosen:
-        from PIL import Image, ImageDraw
-
-        img = Image.new("RGB", (WIDTH, HEIGHT), "white")
-        ImageDraw.Draw(img).text(
-            (20, HEIGHT // 2), f"{plans['map']} {plans['method']}: no planned path", fill="black"
-        )
-        with atomic_path(out_gif) as tmp:
-            img.save(tmp, format="GIF")
-        log.warning("%s: no pair has a path; wrote a placeholder GIF", plans_path)
-        return
-    hm = Heightmap.load(heightmap)
-    pr = chosen[0]
-    path = np.array(pr["waypoints"])[:, :2]
-    phys = BulletClient(pybullet.DIRECT)
-    view = BulletClient(pybullet.DIRECT)
-    try:
-        configure_physics(phys)
-        add_heightfield_tiles(phys, hm)
-        k = Krock(phys, cfg["robot"]["urdf"], cfg["robot"]["gait"])
-        lo, hi = path.min(axis=0) - 1.5, path.max(axis=0) + 1.5
-        _terrain_view(view, hm, (lo[0], hi[0], lo[1], hi[1]))
-        dots = path[:: max(1, len(path) // 60)]
-        z = hm.height_at(dots[:, 0], dots[:, 1]) + 0.02
-        vis = view.createVisualShape(view.GEOM_SPHERE, radius=0.025, rgbaColor=[0.1, 0.3, 0.9, 1])
-        view.createMultiBody(0, -1, vis, batchPositions=np.c_[dots, z].tolist())
-        mirror = view.loadURDF(str(resolve_urdf(cfg["robot"]["urdf"])), [0, 0, 1])
-        proj = view.computeProjectionMatrixFOV(
-            fov=50, aspect=WIDTH / HEIGHT, nearVal=0.05, farVal=30
-        )
-        goal = pr["goal"]
-        cam_yaw = math.degrees(math.atan2(goal[1] - path[0, 1], goal[0] - path[0, 0])) - 90
-        every = max(1, int(round(cfg["simulation"]["pose_rate_hz"] / cfg["plan"]["gif_fps"])))
-        frames = []
-        count = [0]
-
-        def frame(robot, t: float) -> None:
-            count[0] += 1
-            if (count[0] - 1) % every:
-                return
-            pos, orn = phys.getBasePositionAndOrientation(robot.body)
-            view.resetBasePositionAndOrientation(mirror, pos, orn)
-            for j, q in zip(robot.joint_ids, robot.joint_lists()[0], strict=True):
-                view.resetJointState(mirror, j, q)
-            target = [pos[0], pos[1], pos[2] - 0.1]
-            frames.append(_snapshot(view, target, cam_yaw, -35, 2.6, proj, shadow=0))
-
-        res = walk.walk(k, None, hm, path, goal, cfg, on_pose=frame)
-    finally:
-        phys.disconnect()
-        view.disconnect()
-    ms = int(round(1000 * every / cfg["simulation"]["pose_rate_hz"] / GIF_SPEEDUP))
-    with atomic_path(out_gif) as tmp:
-        frames[0].save(
-            tmp, format="GIF", save_all=True, append_images=frames[1:], duration=ms, loop=0
-        )
-    log.info(
-        "GIF of %s %s pair %d: %s, %d frames",
-        plans["map"],
-        plans["method"],
-        pair,
-        res["outcome"],
-        len(frames),
-    )

@@ -17,5 +17,5 @@ JOINT_SCHEMA = {
 # robot came within the edge margin, or it tipped over (a failure: docs/patches.md).
 CAMPAIGN_END_REASONS = ("time", "edge", "flipped")
 # A plan trial's outcome (sim.walk, docs/planning.md) is its episode's end reason.
-WALK_END_REASONS = ("reached", "stuck", "left_map", "timeout")
+WALK_END_REASONS = ("reached", "stuck", "left_map", "timeout", "gave_up")
 END_REASONS = CAMPAIGN_END_REASONS + WALK_END_REASONS

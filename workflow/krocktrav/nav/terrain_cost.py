@@ -15,7 +15,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from krocktrav.use.plan import OrientedMaps
+from krocktrav.use.oriented_maps import OrientedMaps
 from krocktrav.world.heightmap import Heightmap
 
 

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from krocktrav.use.plan import OrientedMaps
+from krocktrav.use.oriented_maps import OrientedMaps
 from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)
@@ -93,14 +93,14 @@ def run(cfg: dict, map_name: str, heightmap: str, calibration: str, out_dir: str
     """The `krocktrav truth-maps` command."""
     from krocktrav.data.calibration import load_calibration
     from krocktrav.data.patches import threshold_m
-    from krocktrav.use.plan import save_oriented_maps
+    from krocktrav.use import oriented_maps
 
     hm = Heightmap.load(heightmap)
     thr = threshold_m(cfg["patches"], load_calibration(calibration))
     coarse = measure(cfg, hm, thr)
     pc = cfg["plan"]
     maps = to_grid(coarse, hm, pc["stride_px"], pc["headings"])
-    save_oriented_maps(
+    oriented_maps.save(
         maps,
         out_dir,
         map=map_name,

@@ -19,8 +19,13 @@ vectorised pass per primitive, not per state) and `scipy.sparse.csgraph.dijkstra
 searches it. The goal is reached by any state within `plan.tolerance_m` of it, at any
 heading. No path is an answer, not an error.
 
-`load_oriented_maps` is the one function that knows the traversability-map files
-(docs/formats.md, `travmap/<map>/`); everything else sees `OrientedMaps`.
+Every plan reports its predicted success: the path's success probability read from the
+maps, prod p^(ds x windows_per_m), recalibrated on the training maps' walks
+(`SuccessModel`, nav.tune). A plan predicted to succeed less often than
+`min_success` is refused: the answer is "no path", with the reason and the refused path
+kept for the record.
+
+The maps come through `krocktrav.use.oriented_maps`, the one reader of their files.
 """
 
 from __future__ import annotations
@@ -28,111 +33,19 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, read_npy, write_json, write_npy
+from krocktrav.io import read_json, write_json
+from krocktrav.nav.methods import maps_kind
+from krocktrav.use import oriented_maps
+from krocktrav.use.oriented_maps import OrientedMaps
 
 log = logging.getLogger(__name__)
 
 # Samples along a primitive: at most this many grid cells apart.
 _SAMPLE_CELLS = 0.5
-
-
-@dataclass
-class OrientedMaps:
-    """Traversability probability per heading and grid point (NaN = unknown)."""
-
-    probs: np.ndarray  # (K, ny, nx) float32
-    headings_rad: np.ndarray  # (K,) 2 pi k / K
-    xs: np.ndarray  # (nx,) world x of the grid's columns
-    ys: np.ndarray  # (ny,) world y of the grid's rows
-    info: dict = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        self.probs = np.asarray(self.probs, dtype=np.float32)
-        self.headings_rad = np.asarray(self.headings_rad, dtype=np.float64)
-        self.xs, self.ys = np.asarray(self.xs, float), np.asarray(self.ys, float)
-        k, ny, nx = self.probs.shape
-        if (len(self.headings_rad), len(self.ys), len(self.xs)) != (k, ny, nx):
-            raise DataError(
-                f"oriented maps of shape {self.probs.shape} with {len(self.headings_rad)} "
-                f"headings, {len(self.ys)} rows and {len(self.xs)} columns"
-            )
-        if not np.allclose(self.headings_rad, 2 * np.pi * np.arange(k) / k, atol=1e-6):
-            raise DataError(f"headings must be 2 pi k / K, got {self.headings_rad.tolist()}")
-        if nx < 2 or ny < 2:
-            raise DataError(f"oriented maps need at least 2 x 2 grid points, got {ny} x {nx}")
-        dx, dy = np.diff(self.xs), np.diff(self.ys)
-        if not (np.allclose(dx, dx[0]) and np.allclose(dy, dx[0]) and dx[0] > 0):
-            raise DataError("the grid must be uniform with the same spacing in x and y")
-
-    @property
-    def spacing_m(self) -> float:
-        return float(self.xs[1] - self.xs[0])
-
-    @property
-    def minimum(self) -> np.ndarray:
-        return self.probs.min(axis=0)
-
-    def cell(self, x, y) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest grid (row, col) of world points (may lie off the grid)."""
-        d = self.spacing_m
-        return (
-            np.rint((np.asarray(y) - self.ys[0]) / d).astype(np.int64),
-            np.rint((np.asarray(x) - self.xs[0]) / d).astype(np.int64),
-        )
-
-    def heading_index(self, yaw) -> np.ndarray:
-        k = len(self.headings_rad)
-        return np.rint(np.asarray(yaw) / (2 * np.pi / k)).astype(np.int64) % k
-
-
-def load_oriented_maps(npy: str | Path, sidecar: str | Path) -> OrientedMaps:
-    """The adapter to the traversability-map files: `headings.npy` (K, ny, nx) and its
-    `travmap.json` (headings_rad, resolution_m = grid spacing, origin_m = world x, y of
-    grid point (0, 0)). The planner's maps made here (terrain, truth) use the same files."""
-    probs = read_npy(npy)
-    info = read_json(sidecar)
-    try:
-        k, ny, nx = probs.shape
-        d, (x0, y0) = float(info["resolution_m"]), info["origin_m"]
-        maps = OrientedMaps(
-            probs, info["headings_rad"], x0 + d * np.arange(nx), y0 + d * np.arange(ny), info
-        )
-    except KeyError as e:
-        raise DataError(f"{sidecar}: oriented-map sidecar has no {e}") from e
-    except (ValueError, DataError) as e:
-        raise DataError(f"{npy}: {e}") from e
-    return maps
-
-
-def save_oriented_maps(maps: OrientedMaps, out_dir: str | Path, **info) -> None:
-    """Write maps in the traversability-map layout: headings.npy, min.npy, mean.npy and
-    travmap.json (what `load_oriented_maps` reads, plus `info`)."""
-    out = Path(out_dir)
-    k, ny, nx = maps.probs.shape
-    write_npy(out / "headings.npy", maps.probs)
-    write_npy(out / "min.npy", maps.probs.min(axis=0))
-    write_npy(out / "mean.npy", maps.probs.mean(axis=0))
-    write_json(
-        out / "travmap.json",
-        {
-            **info,
-            "shape": [k, ny, nx],
-            "headings_rad": maps.headings_rad.tolist(),
-            "headings_deg": np.degrees(maps.headings_rad).tolist(),
-            "resolution_m": maps.spacing_m,
-            "origin_m": [float(maps.xs[0]), float(maps.ys[0])],
-            "unknown_fraction": {
-                "headings": float(np.isnan(maps.probs).mean()),
-                "min": float(np.isnan(maps.probs.min(axis=0)).mean()),
-            },
-            "files": ["headings.npy", "min.npy", "mean.npy"],
-        },
-    )
 
 
 # ------------------------------------------------------------------------ lattice
@@ -258,6 +171,21 @@ def build_lattice(maps: OrientedMaps, plan_cfg: dict) -> Lattice:
     return Lattice(maps, prims, graph, int(len(v)))
 
 
+@dataclass(frozen=True)
+class SuccessModel:
+    """Predicted success of a plan from the maps' path probability q: sigmoid(a + b
+    logit q) (Platt scaling, fitted on the training maps' walks by nav.tune); a = 0,
+    b = 1 is q itself."""
+
+    a: float = 0.0
+    b: float = 1.0
+
+    def __call__(self, q):
+        q = np.clip(np.asarray(q, dtype=np.float64), 1e-9, 1 - 1e-9)
+        z = self.a + self.b * np.log(q / (1 - q))
+        return 1.0 / (1.0 + np.exp(-z))
+
+
 @dataclass
 class PlanResult:
     status: str  # "path" or "no path"
@@ -267,7 +195,35 @@ class PlanResult:
     cost: float | None = None
     min_probability: float | None = None
     path_probability: float | None = None  # prod p^(ds * windows_per_m): independent windows
+    predicted_success: float | None = None  # path_probability through the SuccessModel
+    refused: bool = False  # a path was found but predicted below min_success
     states: int = 0
+
+
+def _path_probability(lat: Lattice, ks, iis, jjs, plan_cfg: dict):
+    """Samples of a node path: drawn points, and the min and path probability read."""
+    maps = lat.maps
+    k_count = lat.shape[0]
+    d = maps.spacing_m
+    by_key = {(p.k0, p.dk): p for p in lat.prims}
+    pts = [(float(maps.xs[jjs[0]]), float(maps.ys[iis[0]]), float(maps.headings_rad[ks[0]]))]
+    cells, heads, dss = [], [], []
+    for a in range(len(ks) - 1):
+        dk = int((ks[a + 1] - ks[a] + 1) % k_count) - 1
+        p = by_key[(int(ks[a]), dk)]
+        x = maps.xs[0] + (jjs[a] + p.pos[:, 1]) * d
+        y = maps.ys[0] + (iis[a] + p.pos[:, 0]) * d
+        pts.extend(zip(x.tolist(), y.tolist(), p.yaw.tolist(), strict=True))
+        cells.append(np.rint(p.pos).astype(np.int64) + [iis[a], jjs[a]])
+        heads.append(p.heading)
+        dss.append(p.ds_m)
+    if not cells:  # the start is already in the goal region
+        return pts, float(maps.probs[ks[0], iis[0], jjs[0]]), 1.0
+    cc, hh, ds = np.concatenate(cells), np.concatenate(heads), np.concatenate(dss)
+    p_s = maps.probs[hh, cc[:, 0], cc[:, 1]].astype(np.float64)
+    nlog = -np.log(np.clip(p_s, plan_cfg["cost"]["floor"], 1.0))
+    path_p = float(np.exp(-(ds * nlog).sum() * plan_cfg["cost"]["windows_per_m"]))
+    return pts, float(p_s.min()), path_p
 
 
 def plan_path(
@@ -275,8 +231,14 @@ def plan_path(
     start: tuple[float, float, float],
     goal: tuple[float, float],
     plan_cfg: dict,
+    start_heading: str | None = None,
+    limit: float = np.inf,
 ) -> PlanResult:
-    """The cheapest lattice path from the start pose to within `tolerance_m` of the goal."""
+    """The cheapest lattice path from the start pose to within `tolerance_m` of the goal.
+
+    `start_heading` overrides plan.start_heading ("fixed" when replanning from where the
+    robot walks: it faces one way); `limit` bounds the search's cost (a replan's path
+    costs about what the rest of the last one did)."""
     from scipy.sparse.csgraph import dijkstra
 
     maps = lat.maps
@@ -287,12 +249,12 @@ def plan_path(
         return PlanResult("no path", f"start {start[:2]} is off the maps' grid")
     # A free start heading: the robot is placed facing where its plan leaves (it cannot
     # turn on the spot); fixed: the start pose's heading.
-    heads = [sk] if plan_cfg["start_heading"] == "fixed" else list(range(k_count))
+    mode = start_heading or plan_cfg["start_heading"]
+    heads = [sk] if mode == "fixed" else list(range(k_count))
     heads = [k for k in heads if np.isfinite(maps.probs[k, si, sj])]
     if not heads:
         return PlanResult("no path", "the start is on unknown ground")
     # Goal region: grid points within the tolerance of the goal, any heading.
-    d = maps.spacing_m
     gx, gy = np.meshgrid(maps.xs, maps.ys)
     near = np.hypot(gx - goal[0], gy - goal[1]) <= plan_cfg["tolerance_m"]
     if not near.any():
@@ -303,7 +265,12 @@ def plan_path(
     )
     srcs = [int(lat.node(k, si, sj)) for k in heads]
     dist, pred, _ = dijkstra(
-        lat.graph, directed=True, indices=srcs, return_predecessors=True, min_only=True
+        lat.graph,
+        directed=True,
+        indices=srcs,
+        return_predecessors=True,
+        min_only=True,
+        limit=limit,
     )
     reached = dist[goal_nodes]
     if not np.isfinite(reached).any():
@@ -319,29 +286,10 @@ def plan_path(
         nodes.append(int(pred[nodes[-1]]))
     nodes.reverse()
     ks, iis, jjs = lat.unravel(np.array(nodes))
-    by_key = {(p.k0, p.dk): p for p in lat.prims}
-    pts = [(float(maps.xs[jjs[0]]), float(maps.ys[iis[0]]), float(maps.headings_rad[ks[0]]))]
-    cells, heads, dss = [], [], []
-    for a in range(len(nodes) - 1):
-        dk = int((ks[a + 1] - ks[a] + 1) % k_count) - 1
-        p = by_key[(int(ks[a]), dk)]
-        x = maps.xs[0] + (jjs[a] + p.pos[:, 1]) * d
-        y = maps.ys[0] + (iis[a] + p.pos[:, 0]) * d
-        pts.extend(zip(x.tolist(), y.tolist(), p.yaw.tolist(), strict=True))
-        cells.append(np.rint(p.pos).astype(np.int64) + [iis[a], jjs[a]])
-        heads.append(p.heading)
-        dss.append(p.ds_m)
+    pts, pmin, path_p = _path_probability(lat, ks, iis, jjs, plan_cfg)
     if math.dist(pts[-1][:2], goal) > 1e-9:  # the last bit, inside the goal region
         pts.append((float(goal[0]), float(goal[1]), pts[-1][2]))
     length = float(np.linalg.norm(np.diff(np.array(pts)[:, :2], axis=0), axis=1).sum())
-    if cells:
-        cc, hh, ds = np.concatenate(cells), np.concatenate(heads), np.concatenate(dss)
-        p_s = maps.probs[hh, cc[:, 0], cc[:, 1]].astype(np.float64)
-        pmin = float(p_s.min())
-        nlog = -np.log(np.clip(p_s, plan_cfg["cost"]["floor"], 1.0))
-        path_p = float(np.exp(-(ds * nlog).sum() * plan_cfg["cost"]["windows_per_m"]))
-    else:  # the start is already in the goal region
-        pmin, path_p = float(maps.probs[ks[0], si, sj]), 1.0
     return PlanResult(
         "path",
         waypoints=[[round(v, 6) for v in q] for q in pts],
@@ -363,25 +311,79 @@ def straight_line(start: tuple[float, float, float], goal: tuple[float, float]) 
     )
 
 
+class Planner:
+    """One lattice, its success model and threshold: plans that say yes or no.
+
+    `plan` answers a query from a start pose; `replan` from where the robot walks (its
+    heading fixed: the gait cannot turn on the spot), searching no further than a
+    multiple of the last plan's remaining cost before it widens to the whole map."""
+
+    def __init__(
+        self,
+        maps: OrientedMaps | None,
+        plan_cfg: dict,
+        success: SuccessModel | None = None,
+        min_success: float = 0.0,
+    ):
+        self.cfg = plan_cfg
+        self.lattice = build_lattice(maps, plan_cfg) if maps is not None else None
+        self.success = success or SuccessModel()
+        self.min_success = float(min_success)
+
+    def _judge(self, res: PlanResult) -> PlanResult:
+        if res.status != "path" or res.path_probability is None:
+            return res
+        res.predicted_success = float(self.success(res.path_probability))
+        if res.predicted_success < self.min_success:
+            res.status, res.refused = "no path", True
+            res.reason = (
+                f"predicted success {res.predicted_success:.3f} is below plan.min_success "
+                f"{self.min_success:.3f}"
+            )
+        return res
+
+    def plan(self, start, goal) -> PlanResult:
+        if self.lattice is None:
+            return straight_line(tuple(start), tuple(goal))
+        return self._judge(plan_path(self.lattice, tuple(start), tuple(goal), self.cfg))
+
+    def replan(self, pose, goal, last_cost: float | None = None) -> PlanResult:
+        args = (self.lattice, tuple(pose), tuple(goal), self.cfg, "fixed")
+        res = PlanResult("no path")
+        if last_cost is not None and np.isfinite(last_cost):
+            res = plan_path(*args, limit=2.0 * last_cost + 5.0)
+        if res.status != "path":
+            res = plan_path(*args)
+        return self._judge(res)
+
+
 # ------------------------------------------------------------------------ plan files
 
 
-def plan_all(
-    plan_cfg: dict,
-    method: str,
-    queries: list[dict],
-    maps: OrientedMaps | None,
-) -> list[dict]:
-    """Plan every query ({"pair", "start": [x, y, yaw], "goal": [x, y]}) with one
-    lattice; the straight method needs no maps."""
-    lat = build_lattice(maps, plan_cfg) if method != "straight" else None
+def plan_all(planner: Planner, method: str, queries: list[dict]) -> list[dict]:
+    """Plan every query ({"pair", "start": [x, y, yaw], "goal": [x, y]})."""
     out = []
     for q in queries:
         start, goal = tuple(q["start"]), tuple(q["goal"][:2])
-        res = straight_line(start, goal) if lat is None else plan_path(lat, start, goal, plan_cfg)
+        res = planner.plan(start, goal)
         out.append({"pair": q["pair"], "start": list(start), "goal": list(goal), **asdict(res)})
         log.info("%s pair %s: %s %s", method, q["pair"], res.status, res.reason or "")
     return out
+
+
+def planner_for(cfg: dict, method: str, maps: OrientedMaps | None, tuning: dict | None):
+    """The planner of a method: the plan config with the tuned cost, success model and
+    threshold (plan/tuning.json) where the config leaves them to the data."""
+    pc = dict(cfg["plan"])
+    t = (tuning or {}).get("methods", {}).get(method.removesuffix("_open"))
+    success, min_success = SuccessModel(), 0.0
+    if t is not None:
+        pc["cost"] = {**pc["cost"], **t["cost"]}
+        success = SuccessModel(**t["calibration"])
+        min_success = t["min_success"]
+    if isinstance(pc.get("min_success"), int | float):  # a fixed threshold wins
+        min_success = float(pc["min_success"])
+    return Planner(maps, pc, success, min_success)
 
 
 def run(
@@ -394,12 +396,12 @@ def run(
     maps_sidecar: str | None = None,
     start: list[float] | None = None,
     goal: list[float] | None = None,
+    tuning_path: str | None = None,
 ) -> dict:
     """The `krocktrav plan` command: plan the pairs of a pairs file, or one start/goal
     given on the command line; write the plan file (docs/formats.md)."""
     import time
 
-    pc = cfg["plan"]
     seed = None
     if pairs_path is not None:
         pairs_file = read_json(pairs_path)
@@ -410,25 +412,36 @@ def run(
         queries = [{"pair": 0, "start": list(start), "goal": list(goal)}]
     else:
         raise DataError("plan: give --pairs, or --start X Y YAW and --goal X Y")
-    maps = None
-    if method != "straight":
+    kind, maps = maps_kind(method), None
+    if kind is not None:
         if maps_npy is None or maps_sidecar is None:
             raise DataError(f"plan: method '{method}' needs --maps and --maps-info")
-        maps = load_oriented_maps(maps_npy, maps_sidecar)
+        maps = oriented_maps.load(maps_npy, maps_sidecar)
+    tuning = read_json(tuning_path) if tuning_path else None
     t0 = time.perf_counter()
-    pairs = plan_all(pc, method, queries, maps)
-    result = {
-        "map": map_name,
-        "method": method,
-        "seed": seed,
-        "maps": None if maps is None else {"file": str(maps_npy), "shape": list(maps.probs.shape)},
-        "lattice": {k: pc[k] for k in ("step_m", "turn_radius_m", "tolerance_m", "cost")},
-        "found": sum(p["status"] == "path" for p in pairs),
-        "pairs": pairs,
-    }
+    planner = planner_for(cfg, kind or "straight", maps, tuning)
+    pairs = plan_all(planner, method, queries)
+    result = plan_record(planner, map_name, method, seed, maps_npy, maps, pairs)
     # Time goes to the log, not the file: same config, same bytes.
     log.info(
         "%s %s: %d pairs planned in %.2f s", map_name, method, len(pairs), time.perf_counter() - t0
     )
     write_json(out, result)
     return result
+
+
+def plan_record(planner: Planner, map_name, method, seed, maps_npy, maps, pairs) -> dict:
+    """The plan file's content (docs/formats.md, plan/<map>/<method>/plans.json)."""
+    pc = planner.cfg
+    return {
+        "map": map_name,
+        "method": method,
+        "seed": seed,
+        "maps": None if maps is None else {"file": str(maps_npy), "shape": list(maps.probs.shape)},
+        "lattice": {k: pc[k] for k in ("step_m", "turn_radius_m", "tolerance_m", "cost")},
+        "success_model": asdict(planner.success),
+        "min_success": planner.min_success,
+        "found": sum(p["status"] == "path" for p in pairs),
+        "refused": sum(bool(p["refused"]) for p in pairs),
+        "pairs": pairs,
+    }

@@ -1,0 +1,109 @@
+"""One navigation job: plan every pair of a map with one method and walk the plans.
+
+Methods (`plan.methods`): the maps they plan on, and whether they replan as they walk.
+- `network`: the model's traversability maps, closed loop (replan every plan.replan_s);
+- `network_open`: the same maps, the plan made once at the start (open loop), so that
+  the gain of replanning is measured; refused plans are walked anyway, for the record;
+- `terrain` / `terrain_open`: a slope and step cost from the heightmap (no learning);
+- `truth`: maps measured in the simulator (the oracle's maps; costly), closed loop;
+- `straight`: the straight line, no maps, never refuses.
+Every method with maps refuses a plan predicted below its threshold (plan.min_success,
+chosen on the training maps by nav.tune unless the config fixes it).
+
+A tuning job (`tune=True`, on a training map) plans with each cost variant of
+`plan.tune` and walks every plan open loop, refused or not: what nav.tune fits the
+success model and chooses the threshold from.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict
+
+from krocktrav.errors import DataError
+from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.nav import lattice
+from krocktrav.nav.methods import METHODS, TUNED, maps_kind
+from krocktrav.nav.walk import Simulator, walk_pairs, write_runlog_meta
+from krocktrav.sim.runlog import RunLog
+from krocktrav.use import oriented_maps
+from krocktrav.world.heightmap import Heightmap
+
+log = logging.getLogger(__name__)
+
+
+def variants(cfg: dict, tune: bool) -> list[dict]:
+    """The cost settings planned with: the tuning sweep's, or the config's one."""
+    if not tune:
+        return [{}]
+    return [{"failure_m": float(f)} for f in cfg["plan"]["tune"]["failure_m"]]
+
+
+def run(
+    cfg: dict,
+    map_name: str,
+    method: str,
+    heightmap: str,
+    pairs_path: str,
+    out_plans: str,
+    out_mcap: str,
+    out_trials: str,
+    maps_npy: str | None = None,
+    maps_info: str | None = None,
+    tuning_path: str | None = None,
+    tune: bool = False,
+) -> dict:
+    """Plan and walk one (map, method); write plans.json, trials.mcap and trials.json."""
+    kind = maps_kind(method)
+    closed = METHODS[method][1] and not tune
+    pairs_file = read_json(pairs_path)
+    if "pairs" not in pairs_file:
+        raise DataError(f"{pairs_path}: not a pairs file (no 'pairs')")
+    maps = None
+    if kind is not None:
+        if maps_npy is None or maps_info is None:
+            raise DataError(f"navigate: method '{method}' needs --maps and --maps-info")
+        maps = oriented_maps.load(maps_npy, maps_info)
+    tuning = read_json(tuning_path) if tuning_path and not tune else None
+    if kind in TUNED and not tune and tuning is None and cfg["plan"]["min_success"] == "auto":
+        raise DataError(
+            f"navigate {map_name} {method}: plan.min_success is 'auto' and no tuning file "
+            "was given (plan/tuning.json, made on the training maps)"
+        )
+    sim = Simulator(cfg, Heightmap.load(heightmap))
+    plans, trials = [], []
+    with atomic_path(out_mcap) as tmp:
+        runlog = RunLog(tmp)
+        for v, cost in enumerate(variants(cfg, tune)):
+            vcfg = {**cfg, "plan": {**cfg["plan"], "cost": {**cfg["plan"]["cost"], **cost}}}
+            if tune:  # walk everything: the success model and threshold come from these
+                planner = lattice.planner_for(vcfg, kind or "straight", maps, None)
+                planner.min_success = 0.0
+            else:
+                planner = lattice.planner_for(vcfg, kind or "straight", maps, tuning)
+            planned = lattice.plan_all(planner, method, pairs_file["pairs"])
+            rec = lattice.plan_record(
+                planner, map_name, method, pairs_file.get("seed"), maps_npy, maps, planned
+            )
+            plans.append({"variant": v, "cost_variant": cost, **rec})
+            trials += walk_pairs(
+                vcfg,
+                sim,
+                runlog,
+                planned,
+                method,
+                planner,
+                closed=closed,
+                walk_refused=not closed,
+                variant=v,
+                first_episode=sum(t.episode >= 0 for t in trials),
+            )
+        job = {"map": map_name, "method": method, "seed": int(pairs_file.get("seed") or 0)}
+        write_runlog_meta(cfg, runlog, sim, job, trials)
+        runlog.close()
+    sim.close()
+    head = {"map": map_name, "method": method, "tune": tune, "closed_loop": closed}
+    write_json(out_plans, {**head, **plans[0], "variants": plans} if tune else {**head, **plans[0]})
+    out = {**head, "trials": [asdict(t) for t in trials]}
+    write_json(out_trials, out)
+    return out
