@@ -607,26 +607,24 @@ def test_closed_loop_replans_round_the_wall_from_where_the_robot_is(gap_world):
     pc = cfg["plan"]
     start, goal = (1.0, 6.0, 0.0), (11.0, 6.0)
     line = np.array([start[:2], goal])
+    # The plan walked first: the straight line (into the wall), as a plan record.
+    first = {"goal": list(goal), "waypoints": [[*start], [*goal, 0.0]], "cost": None}
     c, k = _sim(hm)
     paths = []
-    ok = walk(k, None, hm, line, goal, cfg, replan=replanner(Planner(maps, pc), goal, None, paths))
+    ok = walk(k, None, hm, line, goal, cfg, replan=replanner(Planner(maps, pc), first, paths))
     paths_no = []
-    no = walk(
-        k,
-        None,
-        hm,
-        line,
-        goal,
-        cfg,
-        replan=replanner(Planner(maps, pc, SuccessModel(), 0.999), goal, None, paths_no),
-    )
+    strict = Planner(maps, pc, SuccessModel(), 0.999)
+    no = walk(k, None, hm, line, goal, cfg, replan=replanner(strict, first, paths_no))
     c.disconnect()
     assert ok["outcome"] == "reached", ok
-    assert len(ok["replans"]) >= 2 and all(p is not None for p in paths)
-    first = np.array(paths[0])
-    at_wall = first[(first[:, 0] > 5.9) & (first[:, 0] < 6.3)]
+    assert len(ok["replans"]) >= 2 and paths[0]["action"] == "switch"
+    # The rest of the line crosses the wall: predicted far below the plan round it.
+    assert paths[0]["current_predicted_success"] < 0.05 < paths[0]["predicted_success"]
+    new = np.array(paths[0]["path"])
+    at_wall = new[(new[:, 0] > 5.9) & (new[:, 0] < 6.3)]
     assert len(at_wall) and ((at_wall[:, 1] > 4.0) & (at_wall[:, 1] < 5.5)).all()
     assert no["outcome"] == "gave_up" and len(no["replans"]) == 1
+    assert paths_no[0]["action"] == "give up"
     assert no["time_s"] == pytest.approx(pc["replan_s"])
 
 

@@ -381,17 +381,21 @@ def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy)
     assert info["map"] == "small_apply" and info["model"]["run_id"]
 
     # A model from elsewhere (here a sweep point's file, as from another study): only the
-    # maps rerun, of the test map and the apply map, and the plans drawn on those maps
-    # (small_test's network planner reads its traversability map); nothing is retrained.
+    # maps rerun, of the test map, the apply map and the tuning map, and the network's
+    # tuning and walks on those maps; nothing is retrained.
     cfg = _config(
         work, maps__apply=["small_apply"], travmap__model="results/small/models/p0/model.pt"
     )
     res = snakemake(work, "-n", "--cores", "2", "--configfile", cfg)
     assert res.returncode == 0, res.stderr[-3000:]
     counts, jobs = _plan(res.stdout + res.stderr)
-    plans = ("plan", "plan_trials", "plan_gif", "plan_figure", "plan_summary")
-    assert counts == {"travmap": 2, **dict.fromkeys(plans, 1), "all": 1}, counts
-    assert {w for r, w in jobs if r == "travmap"} == {"map=small_test", "map=small_apply"}
+    plans = ("plan_tune_walks", "plan_tune", "plan_gif", "plan_figure", "plan_summary")
+    assert counts == {"travmap": 3, "navigate": 2, **dict.fromkeys(plans, 1), "all": 1}, counts
+    assert {w for r, w in jobs if r == "travmap"} == {
+        "map=small_test",
+        "map=small_apply",
+        "map=small_bumps",  # plan.tune.maps: the network's threshold is chosen on it
+    }
 
 
 AGGREGATES = (

@@ -79,6 +79,7 @@ def test_mlflow_store_as_its_users_expect(small_study):
         "selection",
         "evaluation",
         "evaluation-summary",
+        "plan-tuning",
         "plan-benchmark",
     }
     points = by_role["sweep-point"]
@@ -173,14 +174,17 @@ def test_completed_study_plans_nothing(rerun_copy):
 def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"train": {"epochs": 3}})
     # Everything that reads the selected model follows: evaluation, maps, Grad-CAM, probe,
-    # and the plans on the network's maps (the terrain and straight ones stay).
+    # the network's tuning walks and threshold, and the walks on the network's maps (the
+    # terrain and straight ones stay).
     after_model = {"evaluate", "evaluation_summary", "travmap", "explain", "probe"}
-    after_model |= {"plan", "plan_trials", "plan_summary", "plan_figure", "plan_gif"}
+    after_model |= {"plan_tune_walks", "plan_tune", "navigate", "plan_summary"}
+    after_model |= {"plan_figure", "plan_gif"}
     assert (
         set(planned)
         == {"train", "select", "learning_curve", "probe_agreement", "all"} | after_model
     ), planned
     assert planned["train"] == 2  # the baseline has no epochs: it stays
+    assert planned["navigate"] == 2 and planned["plan_tune"] == 1  # network, network_open
 
 
 def test_adding_a_test_map_plans_only_that_maps_jobs(rerun_copy):

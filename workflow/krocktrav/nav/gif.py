@@ -64,7 +64,7 @@ def render_trial(
         tuning = read_json(tuning_path) if tuning_path else None
         maps = oriented_maps.load(maps_npy, maps_info)
         planner = lattice.planner_for(cfg, maps_kind(plans["method"]), maps, tuning)
-        replan = walk.replanner(planner, pr["goal"][:2], pr.get("cost"), [])
+        replan = walk.replanner(planner, pr, [])
     path = np.array(pr["waypoints"])[:, :2]
     phys = BulletClient(pybullet.DIRECT)
     view = BulletClient(pybullet.DIRECT)

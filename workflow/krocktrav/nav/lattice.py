@@ -311,6 +311,17 @@ def straight_line(start: tuple[float, float, float], goal: tuple[float, float]) 
     )
 
 
+def _resample(w: np.ndarray, step_m: float) -> np.ndarray:
+    """Waypoints (x, y, yaw) every `step_m` along the path (a straight line has two),
+    each taking the yaw of the waypoint its segment starts from."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1))]
+    if s[-1] <= 0:
+        return w[:1]
+    t = np.r_[np.arange(0.0, s[-1], step_m), s[-1]]
+    seg = np.clip(np.searchsorted(s, t, side="right") - 1, 0, len(w) - 1)
+    return np.stack([np.interp(t, s, w[:, 0]), np.interp(t, s, w[:, 1]), w[seg, 2]], axis=1)
+
+
 class Planner:
     """One lattice, its success model and threshold: plans that say yes or no.
 
@@ -341,6 +352,24 @@ class Planner:
                 f"{self.min_success:.3f}"
             )
         return res
+
+    def predict(self, waypoints) -> float:
+        """The predicted success of walking these waypoints ([x, y, yaw] rows, dense as
+        a plan's): the maps read at each one's cell and heading, as `plan_path` reads a
+        path's samples."""
+        maps, cfg = self.lattice.maps, self.cfg
+        w = _resample(np.asarray(waypoints, float), _SAMPLE_CELLS * maps.spacing_m)
+        i, j = maps.cell(w[:, 0], w[:, 1])
+        _, ny, nx = maps.probs.shape
+        if not ((i >= 0) & (i < ny) & (j >= 0) & (j < nx)).all():
+            return 0.0
+        p = maps.probs[maps.heading_index(w[:, 2]), i, j].astype(np.float64)
+        if not np.isfinite(p).all():
+            return 0.0  # unknown ground ahead: no plan goes there
+        ds = np.r_[np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1), 0.0]
+        nlog = -np.log(np.clip(p, cfg["cost"]["floor"], 1.0))
+        q = float(np.exp(-(ds * nlog).sum() * cfg["cost"]["windows_per_m"]))
+        return float(self.success(q))
 
     def plan(self, start, goal) -> PlanResult:
         if self.lattice is None:

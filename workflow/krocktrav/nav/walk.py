@@ -108,7 +108,9 @@ class Trial:
     predicted_success: float | None = None  # the plan's (None: straight line, no path)
     walked_outcome: str | None = None  # the walk's outcome (also of a refused plan)
     variant: int = 0  # the cost variant planned with (nav.tune's sweep; 0 otherwise)
-    replans: list | None = None  # closed loop: [{t_s, x, y, yaw, path}], path subsampled
+    # Closed loop: [{t_s, x, y, yaw, action, path, predicted_success,
+    # current_predicted_success}], the path thinned (null unless switched to).
+    replans: list | None = None
 
 
 def _path_heading(path: np.ndarray) -> float:
@@ -142,9 +144,10 @@ def walk(
 ) -> dict:
     """Drop Krock at the path's start and follow the path; log every pose to `runlog`
     (if given) on the job clock from `start_ns`. `on_pose(krock, t)` is called at every
-    pose step (pictures). `replan(x, y, yaw, progress)` (closed loop) is called every
-    `plan.replan_s` simulated seconds of walking: it returns the new path (n, 2) to
-    follow, or None to give up (no acceptable plan remains). Returns the trial's spawn
+    pose step (pictures). `replan(x, y, yaw, progress_m)` (closed loop) is called every
+    `plan.replan_s` simulated seconds of walking, with the progress along the path being
+    followed: it returns a new path (n, 2) to follow, KEEP to go on with the current
+    one, or None to give up (no acceptable plan remains). Returns the trial's spawn
     pose, outcome fields and the replans made."""
     sim, plan = cfg["simulation"], cfg["plan"]
     path = np.asarray(path_xy, dtype=np.float64)
@@ -194,14 +197,14 @@ def walk(
                 ahead = pursuit.point_at(pursuit.progress_m + 0.3)
                 fallback = math.atan2(ahead[1] - near[1], ahead[0] - near[0])
                 yaw = _heading_of_track(track, w, int(round(rate)), fallback)
-                left = 1.0 - pursuit.progress_m / max(pursuit.length_m, 1e-9)
-                new = replan(float(pos[0]), float(pos[1]), yaw, left)
+                new = replan(float(pos[0]), float(pos[1]), yaw, pursuit.progress_m)
                 replans.append({"t_s": round(w * dt, 3), "x": pos[0], "y": pos[1], "yaw": yaw})
                 if new is None:
                     outcome = "gave_up"
                     k_end = w
                     break
-                pursuit = PurePursuit(new, plan["lookahead_m"])
+                if new is not KEEP:
+                    pursuit = PurePursuit(new, plan["lookahead_m"])
             tx, ty = pursuit.target(pos[0], pos[1])
             near = pursuit.point_at(pursuit.progress_m)
             dev = max(dev, math.hypot(pos[0] - near[0], pos[1] - near[1]))
@@ -240,25 +243,57 @@ def _thin(path: np.ndarray, every_m: float = 0.25) -> list:
     return np.round(path[keep], 3).tolist()
 
 
-def replanner(planner, goal, cost: float | None, paths: list):
-    """The `replan` callback of `walk` for a closed-loop method: plan from the robot's
-    pose with `planner` (its cost search bounded by what the rest of the last plan cost);
-    None (give up) when no acceptable plan remains. Appends each new path, thinned (or
-    None), to `paths`."""
-    last = {"cost": cost}
+KEEP = object()  # replan's answer: go on with the path being followed
 
-    def replan(x: float, y: float, yaw: float, left: float):
-        bound = None if last["cost"] is None else last["cost"] * max(left, 0.2)
+
+def replanner(planner, plan: dict, paths: list):
+    """The `replan` callback of `walk` for a closed-loop method: plan again from the
+    robot's pose with `planner` (the search bounded by what the rest of the current plan
+    costs) and compare with the rest of the plan being followed, read on the same maps:
+    switch to the new plan if it is predicted to succeed at least as often, keep the
+    current one if only it is acceptable, give up (None) if neither reaches
+    `planner.min_success`. Appends each decision (`action`, the new path thinned,
+    both predictions) to `paths`. `plan` is the plan record walked first."""
+    goal = tuple(plan["goal"][:2])
+    state = {"waypoints": np.asarray(plan["waypoints"], float), "cost": plan.get("cost")}
+
+    def replan(x: float, y: float, yaw: float, progress_m: float):
+        cur = state["waypoints"]
+        rest, rest_len = _rest_of(cur, progress_m)
+        left = rest_len / max(_length(cur), 1e-9)
+        bound = None if state["cost"] is None else state["cost"] * max(left, 0.2)
         res = planner.replan((x, y, yaw), goal, bound)
-        if res.status != "path":
-            paths.append(None)
-            return None
-        last["cost"] = res.cost
-        p = np.array(res.waypoints)[:, :2]
-        paths.append(_thin(p))
-        return p
+        new_p = res.predicted_success if res.waypoints else None
+        keep_p = planner.predict(rest) if len(rest) >= 2 else None
+        rec = {"predicted_success": new_p, "current_predicted_success": keep_p, "path": None}
+        if res.status == "path" and (keep_p is None or new_p >= keep_p):
+            state["waypoints"], state["cost"] = np.asarray(res.waypoints, float), res.cost
+            rec["action"], rec["path"] = "switch", _thin(state["waypoints"][:, :2])
+            paths.append(rec)
+            return state["waypoints"][:, :2]
+        if keep_p is not None and keep_p >= planner.min_success:
+            rec["action"] = "keep"
+            paths.append(rec)
+            return KEEP
+        rec["action"] = "give up"
+        paths.append(rec)
+        return None
 
     return replan
+
+
+def _length(w: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1).sum())
+
+
+def _rest_of(w: np.ndarray, progress_m: float) -> tuple[np.ndarray, float]:
+    """The waypoints (x, y, yaw) of a path from `progress_m` along it on, and its length."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1))]
+    progress_m = min(max(progress_m, 0.0), float(s[-1]))
+    i = int(min(np.searchsorted(s, progress_m, side="right") - 1, len(w) - 2))
+    f = (progress_m - s[i]) / max(s[i + 1] - s[i], 1e-12)
+    here = [*(w[i, :2] + f * (w[i + 1, :2] - w[i, :2])), w[i, 2]]
+    return np.vstack([here, w[s > progress_m]]), float(s[-1] - progress_m)
 
 
 class Simulator:
@@ -324,7 +359,7 @@ def walk_pairs(
             tr.episode, tr.start_ns = episode, episode * (steps_per_trial + 1) * ns_per_step
             replan, paths = None, []
             if closed and planner is not None and planner.lattice is not None:
-                replan = replanner(planner, goal, pr.get("cost"), paths)
+                replan = replanner(planner, pr, paths)
 
             res = walk(
                 sim.krock,
@@ -345,7 +380,7 @@ def walk_pairs(
             if pr["status"] != "path":
                 tr.outcome = "refused"
             if closed:
-                tr.replans = [{**r, "path": p} for r, p in zip(rp, paths, strict=True)]
+                tr.replans = [{**r, **p} for r, p in zip(rp, paths, strict=True)]
             episode += 1
         elif pr.get("refused"):
             tr.outcome = "refused"
