@@ -53,6 +53,12 @@ travmap:
 probe:
   maps: ["probe_*"]
   seeds: [0, 1, 2]
-plan:  # the default study's small planning benchmark; configs/plan-benchmark.yaml is the real one
-  maps: [eval_walls_01, eval_bars_01, eval_holes_01, eval_rocks_01]
-  pairs_per_map: 2
+# Navigation on the traversability maps (docs/planning.md): on every test map, seeded
+# start/goal pairs planned and walked by the network (closed and open loop), the
+# terrain-only cost and the straight line; the refusal threshold and success model of
+# each are chosen on training maps (plan.tune). Sized so that the paired interval of
+# network minus terrain-only is about +-0.08 (configs/plan-benchmark.yaml: the oracle).
+plan:
+  maps: ["*"]
+  pairs_per_map: 14
+  tune: {maps: ["train_*_01"], pairs_per_map: 10, failure_m: [10.0, 40.0]}

@@ -1,11 +1,13 @@
-# The planning benchmark at full size, on top of the study's config:
+# The navigation benchmark at full size, with the oracle, on top of the study's config:
 #   snakemake plan_all --configfile config.yaml configs/plan-benchmark.yaml
-# Every test map, 20 seeded start/goal pairs each, four methods. About 2 CPU-seconds per
-# trial on the 2-core machine (3 methods x 12 maps x 20 pairs: about 25 CPU minutes), plus
-# the ground-truth maps, the costly part: about 11 CPU minutes per 10 x 10 m map
-# (docs/planning.md). Drop `truth` from the methods to skip them.
+# (on SLURM: add --workflow-profile profiles/slurm; docs/cluster.md). Every test map, 30
+# seeded start/goal pairs each, every method; the thresholds chosen on twice the default's
+# training pairs. The costly part is the ground-truth maps of `truth` (the simulator's own
+# maps: about 11 CPU minutes per 10 x 10 m map, docs/planning.md); each walk is under a
+# CPU second. Drop `truth` from the methods to skip them.
 plan:
   maps: ["*"]
-  pairs_per_map: 20
-  methods: [network, straight, terrain, truth]
+  pairs_per_map: 30
+  methods: [network, network_open, terrain, terrain_open, truth, straight]
   truth: {stride_m: 0.5, headings: 8}
+  tune: {maps: ["train_*"], pairs_per_map: 10, failure_m: [5.0, 10.0, 20.0, 40.0]}

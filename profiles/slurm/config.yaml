@@ -29,12 +29,18 @@ default-resources:
 #         about 2-3 minutes on 2 cores)
 #   prep: calibrate + every map's patches + dataset, mlflow_init riding along
 #   post: select + learning curve + every evaluation, with the contact sheet and the drops summary
+#   navprep: a map's start/goal pairs and terrain-only maps (seconds), 10 maps a job
+#   tune: the tuning walks on the training maps and the thresholds chosen on them
+#   navigate: a test map's walks, one method each (and its ground-truth maps), 3 a job
+#   plan: the navigation summary and figures
 # Training stays one SLURM job per sweep point: each is minutes and they run in parallel.
 # A new small rule belongs in one of these groups (or it costs a SLURM job of its own).
 group-components:
   sim: 2
   prep: 5
   post: 5
+  navprep: 10
+  navigate: 3
 # Training is CPU-only today; once it uses CUDA ask for a GPU here, e.g.
 # set-resources:
 #   train:

@@ -2,7 +2,9 @@
 # map; on the training maps, tuning walks that choose each map kind's success model and
 # threshold (plan/tuning/<kind>.json); on the test maps, per map and method, the plans
 # and their walks in PyBullet (closed loop: replanning as the robot walks); one summary,
-# figures.
+# figures. SLURM groups (bundled by the profile's group-components): "navprep" a map's
+# pairs and terrain maps, "tune" the tuning walks and choice, "navigate" a test map's
+# walks (and ground-truth maps), "plan" the summary and figures.
 
 
 wildcard_constraints:
@@ -22,7 +24,7 @@ rule plan_pairs:
     benchmark:
         f"{R}/benchmarks/plan_pairs/{{map}}.tsv"
     group:
-        "plan"
+        "navprep"
     shadow:
         SHADOW
     conda:
@@ -49,7 +51,7 @@ rule terrain_maps:
     benchmark:
         f"{R}/benchmarks/terrain_maps/{{map}}.tsv"
     group:
-        "plan"
+        "navprep"
     shadow:
         SHADOW
     conda:
@@ -79,7 +81,7 @@ rule truth_maps:
     benchmark:
         f"{R}/benchmarks/truth_maps/{{map}}.tsv"
     group:
-        "plan"
+        "navigate"
     shadow:
         SHADOW
     conda:
@@ -122,7 +124,7 @@ rule plan_tune_walks:
     benchmark:
         f"{R}/benchmarks/plan_tune_walks/{{map}}/{{kind}}.tsv"
     group:
-        "plan"
+        "tune"
     shadow:
         SHADOW
     conda:
@@ -157,7 +159,7 @@ rule plan_tune:
     benchmark:
         f"{R}/benchmarks/plan_tune/{{kind}}.tsv"
     group:
-        "plan"
+        "tune"
     shadow:
         SHADOW
     conda:
@@ -186,7 +188,7 @@ rule navigate:
     benchmark:
         f"{R}/benchmarks/navigate/{{map}}/{{method}}.tsv"
     group:
-        "plan"
+        "navigate"
     shadow:
         SHADOW
     conda:
