@@ -11,6 +11,8 @@ rule advancement:
         drops=f"{R}/advancement/{{map}}/seed{{seed}}.drops.json",
     log:
         f"{R}/logs/advancement/{{map}}/seed{{seed}}.log",
+    benchmark:
+        f"{R}/benchmarks/advancement/{{map}}/seed{{seed}}.tsv"
     group:
         "sim"
     shadow:
@@ -42,6 +44,8 @@ rule drops_summary:
         ),
     log:
         f"{R}/logs/drops_summary.log",
+    benchmark:
+        f"{R}/benchmarks/drops_summary.tsv"
     group:
         "post"
     shadow:
@@ -69,6 +73,8 @@ rule trajectories:
         ),
     log:
         f"{R}/logs/trajectories/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/trajectories/{{map}}.tsv"
     group:
         "sim"
     shadow:

@@ -9,6 +9,8 @@ rule calibrate:
         f"{R}/calibration.json",
     log:
         f"{R}/logs/calibrate.log",
+    benchmark:
+        f"{R}/benchmarks/calibrate.tsv"
     # With the flat map's simulations: every advancement job reads its output.
     group:
         "sim"

@@ -8,6 +8,8 @@ rule dataset:
         geometry=f"{R}/dataset/geometry.json",
     log:
         f"{R}/logs/dataset.log",
+    benchmark:
+        f"{R}/benchmarks/dataset.tsv"
     group:
         "prep"
     shadow:
@@ -37,6 +39,8 @@ rule test_set:
         f"{R}/dataset/test_{{map}}.parquet",
     log:
         f"{R}/logs/test_set/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/test_set/{{map}}.tsv"
     group:
         "prep"
     shadow:
@@ -73,6 +77,8 @@ rule dataset_card:
         ),
     log:
         f"{R}/logs/dataset_card.log",
+    benchmark:
+        f"{R}/benchmarks/dataset_card.tsv"
     group:
         "post"
     shadow:

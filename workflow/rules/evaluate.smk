@@ -77,6 +77,8 @@ rule evaluation_summary:
         json=f"{R}/evaluation/summary.json",
     log:
         f"{R}/logs/evaluation_summary.log",
+    benchmark:
+        f"{R}/benchmarks/evaluation_summary.tsv"
     group:
         "post"
     shadow:

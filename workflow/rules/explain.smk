@@ -28,6 +28,8 @@ rule explain:
         samples=f"{R}/explain/samples.parquet",
     log:
         f"{R}/logs/explain.log",
+    benchmark:
+        f"{R}/benchmarks/explain.tsv"
     group:
         "post"
     shadow:

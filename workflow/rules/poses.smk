@@ -6,6 +6,8 @@ rule poses:
         f"{R}/poses/{{map}}/seed{{seed}}.parquet",
     log:
         f"{R}/logs/poses/{{map}}/seed{{seed}}.log",
+    benchmark:
+        f"{R}/benchmarks/poses/{{map}}/seed{{seed}}.tsv"
     group:
         "sim"
     shadow:

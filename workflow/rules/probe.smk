@@ -24,6 +24,8 @@ rule probe:
         ),
     log:
         f"{R}/logs/probe/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/probe/{{map}}.tsv"
     group:
         "post"
     shadow:
@@ -60,6 +62,8 @@ rule probe_agreement:
         ),
     log:
         f"{R}/logs/probe/agreement.log",
+    benchmark:
+        f"{R}/benchmarks/probe/agreement.tsv"
     group:
         "post"
     shadow:

@@ -14,6 +14,8 @@ rule robot_walk:
         ),
     log:
         f"{R}/logs/robot_walk.log",
+    benchmark:
+        f"{R}/benchmarks/robot_walk.tsv"
     group:
         "post"
     shadow:

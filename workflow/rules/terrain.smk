@@ -12,6 +12,8 @@ rule terrain:
         preview=f"{R}/terrain/{{map}}.png",
     log:
         f"{R}/logs/terrain/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/terrain/{{map}}.tsv"
     group:
         "sim"
     shadow:
@@ -38,6 +40,8 @@ rule contact_sheet:
         ),
     log:
         f"{R}/logs/terrain/contact_sheet.log",
+    benchmark:
+        f"{R}/benchmarks/terrain/contact_sheet.tsv"
     group:
         "post"
     shadow:

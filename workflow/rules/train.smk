@@ -17,6 +17,8 @@ rule mlflow_init:
         study=f"{R}/mlflow/study.json",
     log:
         f"{R}/logs/mlflow_init.log",
+    benchmark:
+        f"{R}/benchmarks/mlflow_init.tsv"
     group:
         "prep"
     # Not shadowed: it creates the store in place, and the store records its own path.
@@ -87,6 +89,8 @@ rule select:
         ),
     log:
         f"{R}/logs/select.log",
+    benchmark:
+        f"{R}/benchmarks/select.tsv"
     group:
         "post"
     shadow:
