@@ -196,6 +196,23 @@ def test_adding_a_test_map_plans_only_that_maps_jobs(rerun_copy):
     )
 
 
+def test_more_test_seeds_simulate_only_the_test_maps(rerun_copy):
+    """simulation.test_seeds adds runs to the test maps: their new simulations and what
+    reads them (patches, test set, evaluation, ...); no other simulation, no training."""
+    planned = _dry_run_with(rerun_copy, {"simulation": {"test_seeds": [0, 1, 2, 3]}})
+    assert planned["simulate"] == 1 and planned["poses"] == 1, planned  # small_test seed 3
+    assert planned["evaluate"] == 1 and planned["test_set"] == 1, planned
+    assert not {"train", "select", "calibrate", "dataset", "mlflow_init"} & set(planned)
+
+
+def test_more_calibration_seeds_rerun_calibration_not_the_campaign(rerun_copy):
+    """A calibration seed more: its simulation, the calibration and everything that reads
+    the calibration (the labels, hence training); no other map is simulated again."""
+    planned = _dry_run_with(rerun_copy, {"simulation": {"calibration_seeds": [0, 1]}})
+    assert planned["simulate"] == 1 and planned["calibrate"] == 1, planned
+    assert {"patches", "dataset", "train"} <= set(planned), planned
+
+
 def test_window_change_plans_advancement_and_downstream(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"advancement": {"window_s": 1.0}})
     assert {"advancement", "calibrate", "patches", "dataset", "train"} <= set(planned), planned

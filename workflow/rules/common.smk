@@ -9,6 +9,7 @@ from snakemake.utils import min_version
 
 from krocktrav import config as kconfig
 from krocktrav import deps as kdeps
+from krocktrav import params as kparams
 from krocktrav.data import dataset as kdataset
 from krocktrav.errors import KrockError
 from krocktrav.nav.methods import METHODS, TRIAL_KEYS
@@ -123,9 +124,9 @@ def seeds(map_name):
 
 
 def sim_cfg(map_name):
-    """A simulation job's config sections: a probe map's jobs also take the probe's."""
-    probe = ["probe"] if map_name in PROBE_MAPS else []
-    return cfg("simulation", "robot", *probe)
+    """A simulation job's config keys (krocktrav.params: not the seed lists)."""
+    obj = kparams.simulate(config, map_name in PROBE_MAPS)
+    return shlex.quote(json.dumps(obj, sort_keys=True))
 
 
 # Every (map, seed) advancement job of the study, as parallel lists for expand(..., zip).

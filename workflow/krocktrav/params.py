@@ -1,0 +1,20 @@
+"""The config keys each workflow job reads, and only those: a rule passes them as its
+params, so Snakemake reruns a job exactly when a key it reads changes (a changed seed
+list adds or drops jobs through the wildcards; it changes no other job)."""
+
+from __future__ import annotations
+
+# The seed lists say which jobs exist (the seed is the job's wildcard): no job reads them.
+SEED_LISTS = ("seeds", "calibration_seeds", "test_seeds")
+
+
+def simulate(config: dict, probe_map: bool) -> dict:
+    """A simulation job's keys: the simulation section but its seed lists, the robot, and
+    on a probe map the probe's episode length and jitter (not its map list or seeds)."""
+    out = {
+        "simulation": {k: v for k, v in config["simulation"].items() if k not in SEED_LISTS},
+        "robot": config["robot"],
+    }
+    if probe_map:
+        out["probe"] = {k: v for k, v in config["probe"].items() if k not in ("maps", "seeds")}
+    return out
