@@ -377,17 +377,25 @@ def _plt():
 def _histograms(splits: dict[str, pd.DataFrame], threshold: float, path: Path) -> None:
     plt = _plt()
     n = len(splits)
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.0), squeeze=False, sharex=True)
+    # A grid of at most 4 panels a row: one row of 20 panels reads as a strip of dots.
+    cols = min(n, 4)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(3.6 * cols, 2.8 * rows), squeeze=False, sharex=True
+    )
     allv = np.concatenate([s["advancement"].to_numpy() for s in splits.values()])
     bins = np.linspace(min(allv.min(), -0.1), allv.max() + 1e-6, 41)
-    for ax, (name, s) in zip(axes[0], splits.items(), strict=True):
+    for ax in axes.flat[n:]:
+        ax.axis("off")
+    for ax, (name, s) in zip(axes.flat, splits.items(), strict=False):
         for m, g in s.groupby(s["map"].astype(str)):
             ax.hist(g["advancement"], bins=bins, histtype="step", label=f"{m} ({len(g)})")
         ax.axvline(threshold, color="k", ls="--", lw=1)
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("advancement (m)")
         ax.legend(fontsize=6)
-    axes[0, 0].set_ylabel("samples")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("samples")
     fig.suptitle(f"advancement per split and map; dashed: threshold {threshold:.3f} m", fontsize=9)
     fig.tight_layout()
     with atomic_path(path) as tmp:
