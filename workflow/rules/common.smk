@@ -27,9 +27,11 @@ os.environ.update(
     PATH=os.path.dirname(sys.executable) + os.pathsep + os.getenv("PATH", "")
 )
 
-# Check the whole config before anything runs; errors name the key.
+# Check the whole config before anything runs; errors name the key. Nested --config
+# values arrive as strings ("train={epochs: 3}" gives '3'): read them as numbers first.
+config.update(kconfig.typed_overrides(config, workflow.config_settings.config or {}))
 try:
-    _checked = kconfig.validate(config, source="config")
+    _checked = kconfig.validate(config, source="config", root=workflow.basedir)
 except kconfig.ConfigError as e:
     raise WorkflowError(str(e))
 config.clear()

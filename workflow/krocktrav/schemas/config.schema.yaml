@@ -62,39 +62,44 @@ properties:
     properties:
       seeds:
         type: array
-        items: {type: integer, minimum: 0}
+        items: {type: integer, minimum: 0, maximum: 4294967295}
         minItems: 1
+        maxItems: 1000
         uniqueItems: true
         default: [0]
-        description: one simulation job per map and seed
+        description: one simulation job per map and seed (at most 1000 seeds, seeds below 2^32 as numpy takes them)
       calibration_seeds:
         type: array
-        items: {type: integer, minimum: 0}
+        items: {type: integer, minimum: 0, maximum: 4294967295}
         minItems: 1
+        maxItems: 1000
         uniqueItems: true
         default: [0]
       test_seeds:
         type: [array, "null"]
-        items: {type: integer, minimum: 0}
+        items: {type: integer, minimum: 0, maximum: 4294967295}
         minItems: 1
+        maxItems: 1000
+        uniqueItems: true
         default: null
         description: >
           seeds of the test maps (one job each); null = the same as seeds. Test maps need
           more runs than training maps: a test AUC's 95% bootstrap interval over runs
           narrows as 1 / sqrt(runs) (docs/patches.md, "Test sets sized to rank")
-      episodes_per_job: {type: integer, minimum: 1, default: 10}
-      episode_s: {type: number, exclusiveMinimum: 0, default: 10.0, description: simulated seconds per episode}
-      pose_rate_hz: {type: number, exclusiveMinimum: 0, maximum: 240, default: 50}
+      episodes_per_job: {type: integer, minimum: 1, maximum: 10000, default: 10, description: "at most 10000: a job of 1e4 10 s episodes is already hours of simulation"}
+      episode_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 10.0, description: "simulated seconds per episode (at most an hour: the log of one episode grows with it)"}
+      pose_rate_hz: {type: number, minimum: 1, maximum: 240, default: 50, description: "poses logged per simulated second: at least 1 (a window needs poses), at most the 240 Hz physics step"}
       spawn: {type: string, enum: [random, flat], default: random, description: "where episodes start on maps whose spec sets no spawn: random (anywhere) or flat (flat ground only)"}
       drop_height_m: {type: number, minimum: 0, maximum: 1, default: 0.05}
-      settle_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds standing still after the drop}
-      edge_margin_m: {type: number, minimum: 0, default: 0.44, description: an episode ends (censored) when the robot comes closer than this to the map edge}
+      settle_s: {type: number, minimum: 0, maximum: 60, default: 1.0, description: "simulated seconds standing still after the drop (at most a minute: it settles in under 1 s)"}
+      edge_margin_m: {type: number, minimum: 0, maximum: 100, default: 0.44, description: "an episode ends (censored) when the robot comes closer than this to the map edge (at most 100 m, larger than any map)"}
       spawn_margin_m:
         type: number
         minimum: 0
+        maximum: 100
         default: 1.2
         description: >
-          spawns keep this far from the map edge: about the patch's reach from the pose
+          (at most 100 m, larger than any map) spawns keep this far from the map edge: about the patch's reach from the pose
           (sqrt(0.92^2 + 0.72^2) = 1.17 m), so that patches, which may not leave the map
           (patches.max_outside_fraction), are on the map from an episode's start
       max_tilt_rad:
@@ -111,7 +116,7 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      drop_first_s: {type: number, minimum: 0, default: 1.0, description: simulated seconds dropped at each episode start (settle; the walk starts here)}
+      drop_first_s: {type: number, minimum: 0, maximum: 3600, default: 1.0, description: "simulated seconds dropped at each episode start (settle; the walk starts here); at most an episode's longest"}
       steady_tolerance:
         type: number
         exclusiveMinimum: 0
@@ -130,31 +135,33 @@ properties:
           a flip: the body's up axis tilted more than this from world z (or the simulator
           ended the episode as flipped); rows from the first flip on are dropped and windows
           reaching it are kept as failures (not traversable)
-      edge_margin_m: {type: number, minimum: 0, default: 0.44, description: "rows from the first pose this close to the map edge are dropped (censored, not a failure)"}
+      edge_margin_m: {type: number, minimum: 0, maximum: 100, default: 0.44, description: "rows from the first pose this close to the map edge are dropped (censored, not a failure); at most 100 m, larger than any map"}
   advancement:
     type: object
     additionalProperties: false
     default: {}
     properties:
-      window_s: {type: number, exclusiveMinimum: 0, default: 2.0, description: simulated seconds}
+      window_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 2.0, description: "simulated seconds (shorter than an episode's walking time, checked)"}
   patches:
     type: object
     additionalProperties: false
     default: {}
     properties:
-      rate_hz: {type: number, exclusiveMinimum: 0, default: 10, description: poses per simulated second kept as samples}
+      rate_hz: {type: number, exclusiveMinimum: 0, maximum: 240, default: 10, description: "poses per simulated second kept as samples (at most the 240 Hz physics step)"}
       threshold_m:
         type: [number, "null"]
+        minimum: -100
+        maximum: 100
         default: null
-        description: traversable iff advancement > threshold; null derives it from calibration
+        description: traversable iff advancement > threshold; null derives it from calibration (within 100 m, more than any window's advancement)
       threshold_fraction:
         type: number
         exclusiveMinimum: 0
         exclusiveMaximum: 1
         default: 0.28
         description: threshold = fraction x calibrated flat-ground advancement (0.20 m of 0.71 m in the reference)
-      fill_m: {type: number, default: 0.0, description: height (relative to the pose) given to pixels outside the map}
-      resolution_m: {type: number, exclusiveMinimum: 0, default: 0.02, description: patch pixel size; maps of any resolution are resampled to it (bilinear); pixels = extent / resolution}
+      fill_m: {type: number, minimum: -100, maximum: 100, default: 0.0, description: "height (relative to the pose) given to pixels outside the map (within 100 m: a taller cliff says nothing more)"}
+      resolution_m: {type: number, minimum: 0.005, maximum: 0.5, default: 0.02, description: "patch pixel size; maps of any resolution are resampled to it (bilinear); pixels = extent / resolution. At least 5 mm: a patch's size grows as 1 / resolution^2 (16x the 2 cm default's already); at most 0.5 m (a patch of a few pixels)"}
       max_outside_fraction:
         type: number
         minimum: 0
@@ -175,7 +182,7 @@ properties:
         default: runs
         description: "runs: hold out whole runs (map, seed, episode) of the training maps; maps: hold out the maps matching maps.validation (docs/patches.md)"
       validation_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.1, description: "share of training runs held out when validation_by is runs (rounded, at least one run)"}
-      seed: {type: integer, minimum: 0, default: 0, description: seeds which runs are held out and the card's gallery picks}
+      seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0, description: seeds which runs are held out and the card's gallery picks}
   train:
     type: object
     additionalProperties: false
@@ -184,16 +191,17 @@ properties:
       Training defaults; `sweep` lists grids whose points override them (one Snakemake job
       per point). Selection is on validation only (docs/formats.md, models/).
     properties:
-      epochs: {type: integer, minimum: 1, default: 4, description: "epochs of the one-cycle phase (the thesis: 5)"}
-      tail_epochs: {type: integer, minimum: 0, default: 1, description: "epochs at the low rate after the cycle (the thesis: 5)"}
+      epochs: {type: integer, minimum: 1, maximum: 1000, default: 4, description: "epochs of the one-cycle phase (the thesis: 5); at most 1000 (days of CPU)"}
+      tail_epochs: {type: integer, minimum: 0, maximum: 1000, default: 1, description: "epochs at the low rate after the cycle (the thesis: 5); at most 1000"}
       tail_lr_factor: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.01, description: "tail rate = lr x this (the thesis: 1e-3 -> 1e-5)"}
-      batch_size: {type: integer, minimum: 1, default: 128}
-      lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "peak learning rate of the cycle (AdamW)"}
-      weight_decay: {type: number, minimum: 0, default: 0.0001, description: AdamW's decoupled weight decay}
-      seed: {type: integer, minimum: 0, default: 0}
+      batch_size: {type: integer, minimum: 1, maximum: 65536, default: 128, description: "at most 65536 (a batch of 65 px patches is then 1 GB)"}
+      lr: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.001, description: "peak learning rate of the cycle (AdamW); at most 10 (beyond, training diverges)"}
+      weight_decay: {type: number, minimum: 0, maximum: 10, default: 0.0001, description: "AdamW's decoupled weight decay (at most 10)"}
+      seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0}
       patience:
         type: [integer, "null"]
         minimum: 1
+        maximum: 1000
         default: 3
         description: stop after this many epochs without a better validation AUC (null never stops early); the best epoch's weights are kept
       augment:
@@ -203,24 +211,25 @@ properties:
         description: label-independent augmentation of training patches
         properties:
           mirror: {type: boolean, default: true, description: "mirror half the patches left-right (the robot is symmetric)"}
-          noise_m: {type: number, minimum: 0, default: 0.0, description: "standard deviation of Gaussian height noise added per pixel (m); 0 = off"}
+          noise_m: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "standard deviation of Gaussian height noise added per pixel (m); 0 = off"}
           dropout_p: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "share of patches given one coarse-dropout square (set to the pose's height); 0 = off"}
-          dropout_px: {type: integer, minimum: 1, default: 12, description: "side of the coarse-dropout square (px)"}
+          dropout_px: {type: integer, minimum: 1, maximum: 1000, default: 12, description: "side of the coarse-dropout square (px)"}
       baseline:
         type: object
         additionalProperties: false
         default: {}
         description: the feature baseline hog_rf (HOG + random forest, the wheeled-robot paper's)
         properties:
-          trees: {type: integer, minimum: 1, default: 60, description: "trees of the random forest (the paper: 10)"}
-          min_samples_leaf: {type: integer, minimum: 1, default: 2}
-          cell_px: {type: integer, minimum: 2, default: 16, description: "HOG cell side (px); 2x2-cell blocks; 65 px patches: 4x4 cells, 324 features"}
-          orientations: {type: integer, minimum: 2, default: 9}
-      threads: {type: integer, minimum: 1, default: 1, description: "CPU threads per training job: one thread per job, jobs side by side, uses 2 cores better than 2 threads per job and never collapses when cores are shared"}
+          trees: {type: integer, minimum: 1, maximum: 10000, default: 60, description: "trees of the random forest (the paper: 10); at most 10000"}
+          min_samples_leaf: {type: integer, minimum: 1, maximum: 1000000, default: 2}
+          cell_px: {type: integer, minimum: 2, maximum: 1000, default: 16, description: "HOG cell side (px); 2x2-cell blocks; 65 px patches: 4x4 cells, 324 features"}
+          orientations: {type: integer, minimum: 2, maximum: 360, default: 9}
+      threads: {type: integer, minimum: 1, maximum: 1024, default: 1, description: "CPU threads per training job (at most 1024): one thread per job, jobs side by side, uses 2 cores better than 2 threads per job and never collapses when cores are shared"}
       device: {type: string, enum: [auto, cpu, cuda], default: auto, description: "auto: the GPU when one is present, else the CPU (deterministic there)"}
       sweep:
         type: array
         minItems: 1
+        maxItems: 100
         default: [{model: [microresnet7_se], seed: [0]}]
         description: >
           Grids of hyperparameters: each is the product of its lists (order: model, lr,
@@ -233,12 +242,12 @@ properties:
           required: [model, seed]
           properties:
             model: {type: array, minItems: 1, items: {$ref: "#/$defs/model"}}
-            lr: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
-            seed: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
-            epochs: {type: array, minItems: 1, items: {type: integer, minimum: 1}}
-            tail_epochs: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
-            batch_size: {type: array, minItems: 1, items: {type: integer, minimum: 1}}
-            weight_decay: {type: array, minItems: 1, items: {type: number, minimum: 0}}
+            lr: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0, maximum: 10}}
+            seed: {type: array, minItems: 1, items: {type: integer, minimum: 0, maximum: 4294967295}}
+            epochs: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 1000}}
+            tail_epochs: {type: array, minItems: 1, items: {type: integer, minimum: 0, maximum: 1000}}
+            batch_size: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 65536}}
+            weight_decay: {type: array, minItems: 1, items: {type: number, minimum: 0, maximum: 10}}
       learning_curve:
         type: object
         additionalProperties: false
@@ -251,15 +260,15 @@ properties:
             uniqueItems: true
             default: [0.1, 0.3]
             description: shares of the training runs; [] = no learning curve
-          seed: {type: integer, minimum: 0, default: 0, description: "seeds which runs are kept"}
+          seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0, description: "seeds which runs are kept"}
   travmap:
     type: object
     additionalProperties: false
     default: {}
     description: oriented traversability maps of every test and apply map (docs/travmap.md)
     properties:
-      headings: {type: integer, minimum: 1, default: 32, description: "headings 2 pi k / K, k = 0..K-1 (yaw 0 along +x, counter-clockwise)"}
-      stride_px: {type: integer, minimum: 1, default: 5, description: grid spacing in map samples (5 = 10 cm at 2 cm/px)}
+      headings: {type: integer, minimum: 1, maximum: 360, default: 32, description: "headings 2 pi k / K, k = 0..K-1 (yaw 0 along +x, counter-clockwise); at most 360 (one a degree: the maps' size and time grow with it)"}
+      stride_px: {type: integer, minimum: 1, maximum: 10000, default: 5, description: grid spacing in map samples (5 = 10 cm at 2 cm/px)}
       model:
         type: string
         minLength: 1
@@ -283,8 +292,8 @@ properties:
     default: {}
     description: evaluation of every model of the sweep on each test map (one job per map)
     properties:
-      threads: {type: integer, minimum: 1, default: 1, description: "CPU threads per evaluation job (one job per test map)"}
-      bootstrap: {type: integer, minimum: 50, default: 1000, description: "resamples of whole runs for the 95% intervals"}
+      threads: {type: integer, minimum: 1, maximum: 1024, default: 1, description: "CPU threads per evaluation job (one job per test map); at most 1024"}
+      bootstrap: {type: integer, minimum: 50, maximum: 100000, default: 1000, description: "resamples of whole runs for the 95% intervals; at most 100000 (the interval's ends are stable long before; each resample re-scores every model)"}
       threshold: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "calibrated probability above which a patch is called traversable (accuracy, precision, recall, F1, confusion matrix)"}
   probe:
     type: object
@@ -302,32 +311,34 @@ properties:
         description: glob patterns over map names (maps of family probe); [] runs no probe
       seeds:
         type: array
-        items: {type: integer, minimum: 0}
+        items: {type: integer, minimum: 0, maximum: 4294967295}
         minItems: 1
+        maxItems: 1000
         uniqueItems: true
         default: [0, 1, 2]
         description: one simulation job per probe map and seed, walking every cell once; episodes per cell = the number of seeds
       episode_s:
         type: number
         exclusiveMinimum: 0
+        maximum: 3600
         default: 5.0
-        description: simulated seconds per probe episode; must reach the end of the window that starts at the steady start
-      jitter_m: {type: number, minimum: 0, default: 0.02, description: seeded uniform jitter of each spawn's x and y (m)}
-      jitter_deg: {type: number, minimum: 0, default: 3.0, description: seeded uniform jitter of each spawn's yaw (deg)}
+        description: simulated seconds per probe episode (at most an hour); must reach the end of the window that starts at the steady start
+      jitter_m: {type: number, minimum: 0, maximum: 1, default: 0.02, description: seeded uniform jitter of each spawn's x and y (m)}
+      jitter_deg: {type: number, minimum: 0, maximum: 180, default: 3.0, description: seeded uniform jitter of each spawn's yaw (deg)}
   explain:
     type: object
     additionalProperties: false
     default: {}
     description: Grad-CAM galleries of the selected model on the test maps (docs/explain.md)
     properties:
-      per_group: {type: integer, minimum: 1, default: 12, description: samples shown per group (confident traversable, confident not traversable, false positives, false negatives)}
+      per_group: {type: integer, minimum: 1, maximum: 1000, default: 12, description: samples shown per group (confident traversable, confident not traversable, false positives, false negatives)}
       confident:
         type: number
         exclusiveMinimum: 0.5
         exclusiveMaximum: 1
         default: 0.9
         description: a correct prediction is confident when its probability is at least this (traversable) or at most 1 - this (not traversable)
-      seed: {type: integer, minimum: 0, default: 0, description: seeds which samples each group shows}
+      seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0, description: seeds which samples each group shows}
   plan:
     type: object
     additionalProperties: false
@@ -346,11 +357,11 @@ properties:
         uniqueItems: true
         default: [network, straight, terrain]
         description: "network: plan on the model's oriented maps; straight: walk the straight line; terrain: plan on a slope and step cost from the heightmap (no learning); truth: plan on maps measured in the simulator (costly: plan.truth)"
-      pairs_per_map: {type: integer, minimum: 1, default: 2, description: seeded start/goal pairs per map}
-      seed: {type: integer, minimum: 0, default: 0, description: seeds the start/goal pairs (with the map name)}
-      min_distance_m: {type: number, exclusiveMinimum: 0, default: 3.0, description: shortest straight-line distance between a pair's start and goal}
-      max_distance_m: {type: number, exclusiveMinimum: 0, default: 6.0, description: longest straight-line distance between a pair's start and goal}
-      edge_margin_m: {type: number, minimum: 0, default: 1.5, description: "starts and goals lie at least this far inside the map's edge (the model's patch reaches about 1.4 m from the pose: closer, some headings are unknown)"}
+      pairs_per_map: {type: integer, minimum: 1, maximum: 1000, default: 2, description: "seeded start/goal pairs per map (at most 1000: each is a simulated walk per method)"}
+      seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0, description: seeds the start/goal pairs (with the map name)}
+      min_distance_m: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 3.0, description: "shortest straight-line distance between a pair's start and goal (at most max_distance_m, checked)"}
+      max_distance_m: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 6.0, description: "longest straight-line distance between a pair's start and goal (at most 1000 m, larger than any map)"}
+      edge_margin_m: {type: number, minimum: 0, maximum: 100, default: 1.5, description: "starts and goals lie at least this far inside the map's edge (the model's patch reaches about 1.4 m from the pose: closer, some headings are unknown)"}
       hard_below:
         type: number
         exclusiveMinimum: 0
@@ -363,29 +374,32 @@ properties:
         maximum: 1
         default: 0.9
         description: the first and last clear_m of a pair's straight line lie on ground whose terrain-only probability is at least this
-      clear_m: {type: number, minimum: 0, default: 1.0, description: "length of easy ground after the start and before the goal along the line (room to turn: the gait cannot turn in place)"}
+      clear_m: {type: number, minimum: 0, maximum: 100, default: 1.0, description: "length of easy ground after the start and before the goal along the line (room to turn: the gait cannot turn in place)"}
       stride_px:
         type: integer
         minimum: 1
+        maximum: 10000
         default: 5
         description: grid of the maps the plan stage makes itself (terrain, truth), in map samples; keep it equal to the traversability maps' stride so that every method plans on the same lattice
       headings:
         type: integer
         minimum: 4
+        maximum: 360
         default: 32
         description: headings 2 pi k / K of the maps the plan stage makes itself (terrain, truth); keep it equal to the traversability maps'
-      tolerance_m: {type: number, exclusiveMinimum: 0, default: 0.3, description: a trial reaches the goal when the pose is this close to it; the planner's goal region has the same radius}
-      time_limit_s: {type: number, exclusiveMinimum: 0, default: 60.0, description: simulated seconds of walking per trial (after settling)}
-      stuck_s: {type: number, exclusiveMinimum: 0, default: 5.0, description: a trial is stuck when the pose moved less than stuck_m over this many simulated seconds}
-      stuck_m: {type: number, exclusiveMinimum: 0, default: 0.15}
-      lookahead_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: pure pursuit look-ahead along the path (shorter follows curves closer, longer sways less)}
-      clearance_m: {type: number, minimum: 0, default: 0.2, description: "the planner reads, per heading, the worst probability within this distance of a point (the robot follows a path within a few tenths of a metre: a plan must not graze a wall)"}
+      tolerance_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 0.3, description: a trial reaches the goal when the pose is this close to it; the planner's goal region has the same radius}
+      time_limit_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 60.0, description: "simulated seconds of walking per trial (after settling); at most an hour"}
+      stuck_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 5.0, description: a trial is stuck when the pose moved less than stuck_m over this many simulated seconds}
+      stuck_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 0.15}
+      lookahead_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 1.0, description: pure pursuit look-ahead along the path (shorter follows curves closer, longer sways less)}
+      clearance_m: {type: number, minimum: 0, maximum: 100, default: 0.2, description: "the planner reads, per heading, the worst probability within this distance of a point (the robot follows a path within a few tenths of a metre: a plan must not graze a wall)"}
       turn_radius_m:
         type: number
         exclusiveMinimum: 0
+        maximum: 100
         default: 2.5
         description: "tightest arc the planner uses (measured on flat ground: 1.8-2.1 m at the gait's largest stride difference, benchmarks/robot_turning.py)"
-      step_m: {type: number, exclusiveMinimum: 0, default: 0.5, description: length of the planner's motion primitives (straight and arcs)}
+      step_m: {type: number, minimum: 0.01, maximum: 100, default: 0.5, description: "length of the planner's motion primitives (straight and arcs); at least 1 cm, as the search's nodes grow as 1 / step^2"}
       start_heading:
         enum: [free, fixed]
         default: free
@@ -396,9 +410,9 @@ properties:
         default: {}
         description: "edge cost = sum over the edge of ds x (length + failure_m x windows_per_m x (-log p)), p the calibrated probability: metres walked plus failure_m times -log of the path's success probability"
         properties:
-          length: {type: number, minimum: 0, default: 1.0, description: cost per metre walked}
-          failure_m: {type: number, minimum: 0, default: 20.0, description: "what a failure costs, in metres of walking: the detour worth taking to avoid a certain failure"}
-          windows_per_m: {type: number, exclusiveMinimum: 0, default: 1.5, description: "independent traversability windows per metre (1.5: one per 0.67 m, the flat-ground advancement over the 2 s window): a path's success probability is prod p^(ds x windows_per_m)"}
+          length: {type: number, minimum: 0, maximum: 1000000, default: 1.0, description: cost per metre walked}
+          failure_m: {type: number, minimum: 0, maximum: 1000000, default: 20.0, description: "what a failure costs, in metres of walking: the detour worth taking to avoid a certain failure"}
+          windows_per_m: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 1.5, description: "independent traversability windows per metre (1.5: one per 0.67 m, the flat-ground advancement over the 2 s window): a path's success probability is prod p^(ds x windows_per_m)"}
           floor: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.001, description: probabilities below this count as this (keeps costs finite; unknown pixels stay forbidden)}
       terrain:
         type: object
@@ -415,21 +429,21 @@ properties:
             description: slope (of the surface smoothed over slope_window_m) crossed / not crossed
           step_m:
             type: array
-            items: {type: number, minimum: 0}
+            items: {type: number, minimum: 0, maximum: 100}
             minItems: 2
             maxItems: 2
             default: [0.05, 0.08]
             description: step height (height range within step_window_m) crossed / not crossed
-          slope_window_m: {type: number, exclusiveMinimum: 0, default: 0.5, description: "the slope is that of the surface smoothed over a square this wide (about the body: over a few centimetres a small step is a steep slope)"}
-          step_window_m: {type: number, exclusiveMinimum: 0, default: 0.1, description: the step is the height range within a square this wide}
-          footprint_m: {type: number, exclusiveMinimum: 0, default: 0.53, description: worst slope and step over a disc of this diameter around the pose (the measured body length)}
+          slope_window_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 0.5, description: "the slope is that of the surface smoothed over a square this wide (about the body: over a few centimetres a small step is a steep slope)"}
+          step_window_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 0.1, description: the step is the height range within a square this wide}
+          footprint_m: {type: number, exclusiveMinimum: 0, maximum: 100, default: 0.53, description: worst slope and step over a disc of this diameter around the pose (the measured body length)}
       truth:
         type: object
         additionalProperties: false
         default: {}
         description: "maps measured in the simulator (method truth): at every stride_m and each of `headings` headings Krock is dropped and walks for advancement.window_s; probability 1 if it advanced more than the patches' threshold, else 0"
         properties:
-          stride_m: {type: number, exclusiveMinimum: 0, default: 0.5}
-          headings: {type: integer, minimum: 1, default: 8}
-      figure_pair: {type: integer, minimum: 0, default: 0, description: the pair drawn in the GIF of a walk (network method, first plan map)}
+          stride_m: {type: number, minimum: 0.01, maximum: 100, default: 0.5, description: "at least 1 cm: the drops grow as 1 / stride^2"}
+          headings: {type: integer, minimum: 1, maximum: 360, default: 8, description: "at most 360 (one a degree)"}
+      figure_pair: {type: integer, minimum: 0, maximum: 1000, default: 0, description: the pair drawn in the GIF of a walk (network method, first plan map)}
       gif_fps: {type: number, exclusiveMinimum: 0, maximum: 25, default: 4.0, description: frames per simulated second of the GIF}
