@@ -12,6 +12,7 @@ import yaml
 from conftest import ROOT
 from krocktrav import config as kconfig
 from krocktrav.data.dataset import PatchSet, roles
+from krocktrav.io import write_npy
 from krocktrav.learn import baseline, calibrate, metrics, models, predictor, select, train
 
 SMALL = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())
@@ -211,7 +212,7 @@ def test_bootstrap_over_runs_is_wider_than_over_samples_when_runs_are_alike_insi
 def _patch_dir(root, name, x, y, runs_of=16):
     d = root / "patches" / name
     d.mkdir(parents=True)
-    np.save(d / "patches.npy", x)
+    write_npy(d / "patches.npy", x)  # with its checksum (read_npy checks it)
     n = len(x)
     s = pd.DataFrame(
         {

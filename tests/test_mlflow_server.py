@@ -19,6 +19,7 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT
+from krocktrav.io import write_npy
 
 SERVER = ROOT / "scripts/mlflow_server.sh"
 KROCKTRAV = str(Path(sys.executable).parent / "krocktrav")
@@ -40,7 +41,7 @@ def _tiny_dataset(root: Path) -> Path:
     x[label == 0, :, 24:27] += 0.3
     patch_dir = root / "patches/toy"
     patch_dir.mkdir(parents=True)
-    np.save(patch_dir / "patches.npy", x)
+    write_npy(patch_dir / "patches.npy", x)  # with its checksum (read_npy checks it)
     rows = pd.DataFrame(
         {
             "map": "toy",

@@ -32,3 +32,13 @@ class DataError(KrockError):
 
 class MissingFileError(DataError, FileNotFoundError):
     """An input file does not exist."""
+
+
+class WriteError(KrockError, OSError):
+    """An output could not be written (disk full, I/O error); the message names the file."""
+
+    @classmethod
+    def of(cls, path: str | Path, why: str, cause: OSError) -> WriteError:
+        err = cls(f"{path}: could not write: {why} (no partial file was left)")
+        err.errno = cause.errno  # callers can still tell ENOSPC from EIO
+        return err
