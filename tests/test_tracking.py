@@ -133,3 +133,21 @@ def test_job_key_ignores_key_order_and_follows_values():
     a = tracking.job_key(name="p0", hp={"lr": 0.001, "model": "cnn"})
     assert a == tracking.job_key(hp={"model": "cnn", "lr": 0.001}, name="p0")
     assert a != tracking.job_key(name="p0", hp={"lr": 0.003, "model": "cnn"})
+
+
+def test_unreachable_server_stops_the_study_before_its_first_job(tmp_path):
+    """Checked when Snakemake starts (onstart), not by mlflow_init after the simulations."""
+    from conftest import copy_project, snakemake
+
+    work = copy_project(tmp_path / "work")
+    uri = f"http://127.0.0.1:{_closed_port()}"
+    (work / "tracking.yaml").write_text(f"mlflow:\n  tracking_uri: {uri}\n  timeout_s: 2\n")
+    args = ("--cores", "1", "--configfile", "tests/configs/small.yaml", "tracking.yaml")
+    assert snakemake(work, "-n", *args).returncode == 0  # a dry run needs no server
+    t0 = time.monotonic()
+    res = snakemake(work, *args, timeout=120)
+    out = res.stdout + res.stderr
+    assert res.returncode != 0
+    assert f"mlflow.tracking_uri '{uri}': no MLflow tracking server answered" in out, out[-2000:]
+    assert time.monotonic() - t0 < 60
+    assert not (work / "results").exists()  # no job ran

@@ -293,3 +293,16 @@ PLAN_TARGETS = (
     if PLAN_BACKGROUND
     else [f"{R}/plan/summary.json", f"{R}/plan/summary.csv"]
 )
+
+
+# A tracking server (mlflow.tracking_uri http(s)://) is checked before the first job, not
+# found missing by mlflow_init after every simulation (a dry run does not need it).
+onstart:
+    from krocktrav.learn import tracking as ktracking
+
+    try:
+        ktracking.check_server(
+            config["mlflow"]["tracking_uri"] or "", config["mlflow"]["timeout_s"]
+        )
+    except KrockError as e:
+        raise WorkflowError(f"config: {e}")
