@@ -5,7 +5,8 @@
 #   scripts/mlflow_server.sh start    # start in the background; waits until it answers
 #   scripts/mlflow_server.sh status   # exit 0 iff it answers; prints its URI
 #   scripts/mlflow_server.sh uri      # the URI to put in the config's mlflow.tracking_uri
-#   scripts/mlflow_server.sh stop     # stops it (its process group, by the recorded PID)
+#   scripts/mlflow_server.sh stop     # stops it (its process group, by the recorded PID and
+#                                     # start time: never another process that got the PID)
 #
 # Settings (environment):
 #   KROCK_MLFLOW_DIR        state folder: PID, log, database, artifacts
@@ -41,12 +42,50 @@ CLIENT_HOST="$HOST"
 log() { printf '[mlflow-server] %s\n' "$*" >&2; }
 die() { log "error: $*"; exit 1; }
 
+# When a process started (clock ticks since boot on Linux, else ps's lstart): with the
+# PID it identifies the process, so a PID reused by another program is not taken for it.
+started() {
+    local s
+    if [[ -r /proc/$1/stat ]]; then
+        s="$(cat "/proc/$1/stat" 2>/dev/null)" || return 0
+        s="${s##*) }"  # after the command name, which may hold spaces
+        # shellcheck disable=SC2086
+        set -- $s
+        echo "${20}"
+    else
+        ps -o lstart= -p "$1" 2>/dev/null | tr -s ' ' '_'
+    fi
+}
+
+cmdline() {
+    if [[ -r /proc/$1/cmdline ]]; then
+        tr '\0' ' ' <"/proc/$1/cmdline" 2>/dev/null
+    else
+        ps -o command= -p "$1" 2>/dev/null
+    fi
+}
+
+# Running: signalled and not a zombie (an exited child its parent has not reaped yet).
+alive() {
+    kill -0 "$1" 2>/dev/null || return 1
+    [[ ! -r /proc/$1/stat ]] || [[ "$(cut -d')' -f2 "/proc/$1/stat" 2>/dev/null)" != " Z"* ]]
+}
+
+# The server's PID, iff the PID file's process is still the one this script started: same
+# PID, same start time (line 2 of the file), a command line of `mlflow server`. A process
+# that merely holds the PID now is left alone (`kill -0` alone cannot tell).
 pid() {
-    local p
+    local p t cmd
     [[ -f $PIDFILE ]] || return 0
-    p="$(tr -dc 0-9 <"$PIDFILE")"
-    [[ -n $p ]] && kill -0 "$p" 2>/dev/null && echo "$p"
-    return 0
+    p="$(sed -n 1p "$PIDFILE" | tr -dc 0-9)"
+    t="$(sed -n 2p "$PIDFILE")"
+    [[ -n $p ]] && kill -0 "$p" 2>/dev/null || return 0
+    cmd="$(cmdline "$p")"
+    if [[ -n $t && $t != "$(started "$p")" ]] || [[ $cmd != *mlflow* || $cmd != *server* ]]; then
+        log "PID $p of $PIDFILE is not the server this script started (now: ${cmd:-?}); leaving it alone"
+        return 0
+    fi
+    echo "$p"
 }
 
 healthy() {  # GET /health with bash's /dev/tcp: no curl needed
@@ -78,11 +117,12 @@ cmd_start() {
         --backend-store-uri "$BACKEND" --serve-artifacts \
         --artifacts-destination "$ARTIFACTS" "${extra[@]}" \
         </dev/null >"$DIR/server.log" 2>&1 &
-    echo $! >"$PIDFILE"
+    local spid=$!
+    printf '%s\n%s\n' "$spid" "$(started "$spid")" >"$PIDFILE"
     local t0=$SECONDS i
     for ((i = 0; i < 600; i++)); do
         healthy 2>/dev/null && break
-        kill -0 "$(cat "$PIDFILE")" 2>/dev/null || die "server exited: $(tail -5 "$DIR/server.log")"
+        kill -0 "$spid" 2>/dev/null || die "server exited: $(tail -5 "$DIR/server.log")"
         sleep 0.2
     done
     healthy 2>/dev/null || { cmd_stop; die "no answer after 120 s (log: $DIR/server.log)"; }
@@ -100,10 +140,12 @@ cmd_stop() {
     # setsid made the server a process-group leader: its workers go with the group.
     kill -TERM -- "-$p" 2>/dev/null || kill -TERM "$p" 2>/dev/null || true
     for ((i = 0; i < 100; i++)); do
-        kill -0 "$p" 2>/dev/null || break
+        alive "$p" || break
         sleep 0.1
     done
-    kill -0 "$p" 2>/dev/null && kill -KILL -- "-$p" 2>/dev/null
+    if alive "$p"; then
+        kill -KILL -- "-$p" 2>/dev/null || kill -KILL "$p" 2>/dev/null || true
+    fi
     rm -f "$PIDFILE"
     log "stopped ($p)"
 }

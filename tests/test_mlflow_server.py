@@ -181,3 +181,55 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
     # Nothing fell back to a local store in the jobs' folder.
     assert not (work / "mlflow.db").exists() and not (work / "mlruns").exists()
     print(f"two concurrent training jobs against the server: {both_s:.1f} s")
+
+
+def _start_time(pid: int) -> str:
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(") ", 1)[1].split()[19]
+
+
+def _stop(state: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "KROCK_MLFLOW_DIR": str(state), "KROCK_MLFLOW_PORT": str(_free_port())}
+    return subprocess.run(
+        [str(SERVER), "stop"], env=env, capture_output=True, text=True, timeout=60
+    )
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+def test_stop_leaves_a_process_that_took_the_pid_alone(tmp_path):
+    """The PID file's PID now belongs to another program (the server died, the PID was
+    reused): `stop` must not kill it. Real processes, real signals."""
+    state = tmp_path / "server"
+    state.mkdir()
+    pidfile = state / "server.pid"
+    # Not a server at all; then one that looks like one but started at another time.
+    other = subprocess.Popen(["sleep", "300"])
+    looks = subprocess.Popen(
+        [sys.executable, "-c", "import time; time.sleep(300)", "mlflow", "server"]
+    )
+    try:
+        for proc, content in ((other, f"{other.pid}\n"), (looks, f"{looks.pid}\n1\n")):
+            pidfile.write_text(content)
+            res = _stop(state)
+            assert res.returncode == 0, res.stderr
+            assert "is not the server this script started" in res.stderr
+            assert proc.poll() is None, "stop killed a process it did not start"
+            assert not pidfile.exists()  # the stale PID file is gone
+        # The same process with its real start time recorded is the one: stopped.
+        pidfile.write_text(f"{looks.pid}\n{_start_time(looks.pid)}\n")
+        res = _stop(state)
+        assert res.returncode == 0 and f"stopped ({looks.pid})" in res.stderr, res.stderr
+        assert looks.wait(timeout=10) is not None
+    finally:
+        for proc in (other, looks):
+            proc.kill()
+            proc.wait()
+
+
+def test_stop_stops_the_server_it_started(server):
+    _, state = server
+    pid, started = (state / "server.pid").read_text().split()
+    assert started == _start_time(int(pid))  # the start time is recorded beside the PID
+    res = _stop(state)
+    assert res.returncode == 0 and f"stopped ({pid})" in res.stderr, res.stderr
+    time.sleep(0.5)
+    assert not Path(f"/proc/{pid}").exists()
