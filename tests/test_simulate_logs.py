@@ -101,6 +101,28 @@ def test_truncated_and_corrupt_mcap_name_the_file(job, tmp_path):
     assert not (tmp_path / "t.parquet").exists() and not (tmp_path / "g.parquet").exists()
 
 
+def test_truncated_mcap_through_the_cli_is_one_line_without_traceback(job, tmp_path):
+    """What the poses rule runs: the message names the file, and no traceback comes first."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    truncated = tmp_path / "seed0.mcap"
+    truncated.write_bytes(job.read_bytes()[:-4096])  # cut mid-file, as a killed writer
+    krocktrav = str(Path(sys.executable).parent / "krocktrav")
+    res = subprocess.run(
+        [krocktrav, "poses", "--mcap", str(truncated), "--out", str(tmp_path / "p.parquet")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode != 0
+    assert "Traceback" not in res.stderr, res.stderr
+    (line,) = [ln for ln in res.stderr.splitlines() if "error" in ln]
+    assert f"{truncated}: not a readable MCAP file" in line, res.stderr
+    assert not (tmp_path / "p.parquet").exists()
+
+
 def test_tilt_ends_the_episode_and_the_pose_table_says_why(bumpy, cfg, tmp_path):
     """An episode ends as flipped once the body's up axis tilts past max_tilt_rad (here a
     tiny one, so it fires on the bumps); the pose table carries each episode's end."""

@@ -8,12 +8,14 @@ import os
 import numpy as np
 import pandas as pd
 
+from krocktrav.errors import DataError, MissingFileError
 from krocktrav.io import write_parquet
 from krocktrav.sim.topics import END_REASONS, JOINT_TOPIC, POSE_TOPIC
 
 
-class LogError(ValueError):
-    """An MCAP cannot be read; the message names the file."""
+class LogError(DataError):
+    """An MCAP cannot be read; the message names the file. A KrockError: the CLI prints it
+    as one line, without a traceback."""
 
 
 def _decoders() -> list:
@@ -55,8 +57,8 @@ def read_mcap(path: str | os.PathLike) -> tuple[pd.DataFrame, dict]:
                     poses.append((message.log_time, p.x, p.y, p.z, o.x, o.y, o.z, o.w))
                 else:
                     joints.append((message.log_time, decoded))
-    except FileNotFoundError:
-        raise
+    except FileNotFoundError as e:
+        raise MissingFileError(f"{path}: file does not exist") from e
     except Exception as e:  # the mcap reader raises many types on corrupt data
         raise LogError(f"{path}: not a readable MCAP file ({type(e).__name__}: {e})") from e
     for key in ("job", "robot", "episodes"):

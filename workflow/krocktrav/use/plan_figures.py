@@ -20,10 +20,15 @@ def _episodes(mcap_path: str) -> list:
 
     from mcap.reader import make_reader
 
-    with open(mcap_path, "rb") as f:
-        for m in make_reader(f).iter_metadata():
-            if m.name == "episodes":
-                return json.loads(m.metadata["json"])
+    from krocktrav.data.poses import LogError
+
+    try:
+        with open(mcap_path, "rb") as f:
+            for m in make_reader(f).iter_metadata():
+                if m.name == "episodes":
+                    return json.loads(m.metadata["json"])
+    except Exception as e:  # the mcap reader raises many types on corrupt data
+        raise LogError(f"{mcap_path}: not a readable MCAP file ({type(e).__name__}: {e})") from e
     return []
 
 
