@@ -1,15 +1,24 @@
-"""Fault injection: kill -9 the small study at random moments, recover as the README says,
+"""Fault injection: kill -9 the small study in every stage, recover as the README says,
 and check that nothing that looks complete is corrupt and the result is unchanged.
 
 For each trial, in a fresh copy of the project: start the small study, SIGKILL its whole
-process group after a random delay, `snakemake --unlock`, start it again, and repeat
-until a run finishes (at most --kills kills per trial). Then every output is read back
-(MCAP, Parquet with page checksums, .npy, JSON, model files through the package's own
-readers), stale temporaries are counted, the MLflow store is checked (no run left
-RUNNING, no duplicate runs, no metric logged twice) and the evaluation summary is compared
-with an uninterrupted run's.
+process group while a job of the kill's target stage runs (a random 0-3 s after Snakemake
+starts it), `snakemake --unlock`, start it again, and repeat until a run finishes (at
+most --kills kills per trial). The target stages go round the study's rules (from a dry
+run's job stats, about DAG order; the first one drawn by --seed), so that --trials x
+--kills kills cover every stage; a target whose jobs never start in that run (already
+done) is reported as not hit, and that run finishes unkilled.
+Then every output is read back (MCAP, Parquet with page checksums, .npy with its SHA-256
+trailer, JSON, CSV, PNG and GIF, model files through the package's own readers), stale
+temporaries are counted, the MLflow store is checked (no run left RUNNING, no duplicate
+runs, no metric logged twice) and the evaluation summary is compared with an
+uninterrupted run's.
 
-    .venv/bin/python benchmarks/faults.py [--trials 10] [--kills 3] [--seed 0]
+    .venv/bin/python benchmarks/faults.py [--trials 10] [--kills 2] [--seed 0]
+        [--mode stage|time] [--stages train,evaluate]
+
+`--trials 10 --kills 3`: 30 kills, one in each of the small study's 30 rules (about
+10 x 8 minutes on 2 cores); `--trials 10 --kills 2`: 20 kills in 20 of them.
 """
 
 from __future__ import annotations
@@ -17,11 +26,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import queue
 import random
+import re
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -45,26 +57,80 @@ def _snakemake(work: Path, *args: str, timeout: float = 1800) -> subprocess.Comp
     )
 
 
-def _run_killed(work: Path, delay_s: float) -> bool:
-    """Start the study, kill it after delay_s; True if it finished before the kill."""
+STAGE_LINE = re.compile(r"^\s*(?:local)?rule (\w+):")
+
+
+def _stages(work: Path) -> list[str]:
+    """The study's rules in a dry run's job-stats order (DAG order), without `all`."""
+    res = _snakemake(work, "-n", "--cores", "2", "--configfile", SMALL)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = (res.stdout + res.stderr).splitlines()
+    start = next(i for i, ln in enumerate(out) if ln.startswith("job ") and "count" in ln)
+    names = []
+    for ln in out[start + 2 :]:
+        parts = ln.split()
+        if len(parts) != 2 or parts[0] in ("all", "total"):
+            if parts and parts[0] == "total":
+                break
+            continue
+        names.append(parts[0])
+    return names
+
+
+def _run_killed(
+    work: Path, delay_s: float, stage: str | None, rng: random.Random
+) -> tuple[bool, str | None]:
+    """Start the study; kill it while a job of `stage` runs (or after delay_s when no
+    stage is given or its jobs never start). (finished before the kill, what was hit)."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "snakemake", "--cores", "2", "--configfile", SMALL],
         cwd=work,
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
         start_new_session=True,
     )
-    try:
-        proc.wait(timeout=delay_s)
-        return proc.returncode == 0
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
+    lines: queue.Queue[str | None] = queue.Queue()
+
+    def pump() -> None:  # keep reading: a full pipe would stall Snakemake
+        for ln in proc.stderr:
+            lines.put(ln)
+        lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    t0, hit, eof = time.monotonic(), None, False
+    while proc.poll() is None or not eof:
+        left = delay_s - (time.monotonic() - t0)
+        if stage is None and left <= 0:
+            hit = "time"
+            break
+        try:
+            ln = lines.get(timeout=0.2 if stage else max(0.01, min(0.2, left)))
+        except queue.Empty:
+            continue
+        if ln is None:
+            eof = True
+            continue
+        m = STAGE_LINE.match(ln)
+        if stage and m and m.group(1) == stage:
+            time.sleep(rng.uniform(0.0, 3.0))  # somewhere inside the job
+            hit = stage
+            break
+    if proc.poll() is not None and hit is None:
         proc.wait()
-        return False
+        return proc.returncode == 0, None
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    # A job ends on its own within the random wait sometimes: still a kill of the run.
+    return False, hit
 
 
 def _read_back(results: Path) -> list[str]:
     """Every output read with the package's readers; returns the files that failed."""
+    import pandas as pd
+    from PIL import Image
+
     from krocktrav.data.poses import read_mcap
     from krocktrav.io import read_json, read_npy, read_parquet
     from krocktrav.learn import predictor
@@ -84,6 +150,11 @@ def _read_back(results: Path) -> list[str]:
                 read_json(f)
             elif f.suffix == ".pt":
                 predictor.load(f)
+            elif f.suffix == ".csv":
+                pd.read_csv(f)
+            elif f.suffix in (".png", ".gif"):
+                with Image.open(f) as im:
+                    im.verify()  # PNG chunk CRCs, GIF structure
         except Exception as e:  # noqa: BLE001 - any failure is a finding
             bad.append(f"{f.relative_to(results)}: {type(e).__name__}: {e}")
     return bad
@@ -125,29 +196,48 @@ def _store(results: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=10)
-    ap.add_argument("--kills", type=int, default=3, help="most kills per trial")
+    ap.add_argument("--kills", type=int, default=2, help="most kills per trial")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--mode",
+        choices=["stage", "time"],
+        default="stage",
+        help="stage: kill inside a job of each stage in turn; time: at a random moment",
+    )
+    ap.add_argument("--stages", help="comma-separated rules to kill in (default: all)")
     a = ap.parse_args()
+    if a.trials < 1 or a.kills < 0:
+        ap.error("--trials must be >= 1 and --kills >= 0")
     rng = random.Random(a.seed)
     tmp = Path(tempfile.mkdtemp(prefix="krock-faults-"))
 
     ref = copy_project(tmp / "reference")
+    stages = a.stages.split(",") if a.stages else _stages(ref)
     t0 = time.monotonic()
     res = _snakemake(ref, "--cores", "2", "--configfile", SMALL)
     assert res.returncode == 0, res.stderr[-3000:]
     full_s = time.monotonic() - t0
     reference = (ref / RESULTS / "evaluation/summary.csv").read_text()
-    print(f"uninterrupted small study: {full_s:.0f} s")
+    print(f"uninterrupted small study: {full_s:.0f} s; stages: {', '.join(stages)}")
 
-    rows = []
+    rows, hits, turn = [], Counter(), rng.randrange(len(stages))
     for trial in range(a.trials):
         work = copy_project(tmp / f"trial{trial}")
-        kills, done, failures = 0, False, []
+        # This trial's targets, in DAG order: a later stage after an earlier one's kill.
+        targets = sorted(
+            (stages[(turn + k) % len(stages)] for k in range(a.kills)), key=stages.index
+        )
+        turn += a.kills
+        kills, done, failures, hit_here = 0, False, [], []
         while not done:
             if kills < a.kills:
+                stage = targets[kills] if a.mode == "stage" else None
                 delay = rng.uniform(2.0, full_s)
-                done = _run_killed(work, delay)
-                kills += 0 if done else 1
+                done, hit = _run_killed(work, delay, stage, rng)
+                if not done:
+                    kills += 1
+                    hit_here.append(hit or "end")
+                    hits[hit or "end"] += 1
             else:
                 r = _snakemake(work, "--cores", "2", "--configfile", SMALL)
                 done = r.returncode == 0
@@ -168,6 +258,7 @@ def main() -> None:
             {
                 "trial": trial,
                 "kills": kills,
+                "killed_in": hit_here,
                 "recovered": done,
                 "corrupt_outputs": len(bad),
                 "stale_parts": parts,
@@ -176,7 +267,7 @@ def main() -> None:
                 "details": bad + failures,
             }
         )
-        print(json.dumps(rows[-1]))
+        print(json.dumps(rows[-1]), flush=True)
     keys = ["kills", "corrupt_outputs", "stale_parts", "running", "duplicate_runs", "metrics_twice"]
     total = {k: sum(r.get(k, 0) for r in rows) for k in keys}
     print(
@@ -187,6 +278,8 @@ def main() -> None:
         f"{total['metrics_twice']} metrics logged twice, "
         f"{sum(not r['summary_equal'] for r in rows)} summaries differing from the reference"
     )
+    missed = [st for st in stages if not hits[st]] if a.mode == "stage" else []
+    print(f"kills by stage: {dict(hits)}; stages not hit: {missed or 'none'}")
     print(f"(work folders under {tmp})")
 
 
