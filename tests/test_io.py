@@ -95,7 +95,8 @@ def small_disk(tmp_path):
     try:
         yield mnt
     finally:
-        subprocess.run(["umount", str(mnt)], check=True)
+        # Lazily: a failed writer's file may still be open until its object is collected.
+        subprocess.run(["umount", "-l", str(mnt)], check=True)
 
 
 def _no_space(path: Path):
@@ -150,3 +151,28 @@ def test_writes_are_fsynced_file_then_folder(tmp_path, monkeypatch):
     assert len(synced) == 2
     assert Path(synced[0]).name.startswith(".a.npy.") and synced[0].endswith(".part")
     assert Path(synced[1]) == tmp_path
+
+
+def test_full_disk_under_a_simulation_names_the_mcap(small_disk, tmp_path):
+    """foxglove's MCAP writer reports a full disk as a RuntimeError: still named."""
+    from conftest import ROOT
+    from krocktrav.config import validate
+    from krocktrav.sim.simulate import run_job
+
+    h = np.full((201, 251), 0.3, np.float32)
+    Heightmap(h, 0.02, (-1.0, 0.5)).save(tmp_path / "flat.npy")
+    cfg = validate(
+        {
+            "maps": {"train": ["x"], "test": ["y"]},
+            "simulation": {"episodes_per_job": 1, "episode_s": 3.0, "spawn_margin_m": 0.44},
+            "advancement": {"window_s": 1.0},
+        },
+        root=tmp_path,
+    )
+    cfg["robot"]["urdf"] = str(ROOT / "robots/krock/krock.urdf")
+    (small_disk / "filler").write_bytes(b"x" * 60_000)  # 4 KiB left: a job's log needs more
+    out = small_disk / "seed0.mcap"
+    with _no_space(out) as e:
+        run_job(cfg, "flat", str(tmp_path / "flat.npy"), 0, str(out))
+    assert e.value.errno == errno.ENOSPC
+    assert [p.name for p in small_disk.iterdir()] == ["filler"]

@@ -38,7 +38,10 @@ class WriteError(KrockError, OSError):
     """An output could not be written (disk full, I/O error); the message names the file."""
 
     @classmethod
-    def of(cls, path: str | Path, why: str, cause: OSError) -> WriteError:
+    def of(
+        cls, path: str | Path, why: str, cause: Exception, code: int | None = None
+    ) -> WriteError:
         err = cls(f"{path}: could not write: {why} (no partial file was left)")
-        err.errno = cause.errno  # callers can still tell ENOSPC from EIO
+        # Callers can still tell ENOSPC from EIO.
+        err.errno = code if code is not None else getattr(cause, "errno", None)
         return err

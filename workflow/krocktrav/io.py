@@ -57,6 +57,14 @@ def _why(e: OSError, folder: Path) -> str:
     return e.strerror or str(e)
 
 
+def _nearly_full(folder: Path) -> bool:
+    """Under 1 MiB free where `folder` is (the failed write's temporary still there)."""
+    try:
+        return shutil.disk_usage(folder).free < 1 << 20
+    except OSError:
+        return False
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside `path`; move it into place only on success.
@@ -88,6 +96,14 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         raise
     except OSError as e:
         raise WriteError.of(path, _why(e, path.parent), e) from e
+    except Exception as e:
+        # Writers outside Python's io report a full disk their own way (foxglove's MCAP
+        # writer: RuntimeError "I/O error from writing"): name it when the disk is full.
+        if _nearly_full(path.parent):
+            raise WriteError.of(
+                path, f"no space left on device ({type(e).__name__}: {e})", e, errno.ENOSPC
+            ) from e
+        raise
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink(missing_ok=True)
