@@ -146,11 +146,19 @@ def _results_problem(config: dict, root: Path) -> str | None:
     if "maps_dir" in config:
         sources.append(Path(config["maps_dir"]).resolve())
     for src in sources:
-        if results.is_relative_to(src.resolve()) or src.resolve().is_relative_to(results):
-            return (
-                f"{what} is or holds or lies in the source folder {src}; outputs there would "
-                "mix with the sources; use a folder of its own, e.g. 'results'"
-            )
+        src = src.resolve()
+        if results == src:
+            how = "is"
+        elif results.is_relative_to(src):
+            how = "lies in"
+        elif src.is_relative_to(results):
+            how = "holds"
+        else:
+            continue
+        return (
+            f"{what} {how} the source folder {src}: outputs there would mix with the "
+            "sources; use a folder of its own, e.g. 'results'"
+        )
     return None
 
 

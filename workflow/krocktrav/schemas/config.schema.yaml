@@ -21,7 +21,7 @@ properties:
     type: string
     minLength: 1
     default: results
-    description: folder for every output
+    description: "folder for every output: not the project folder, not above it, not in or around a source folder (workflow/, tests/, maps_dir, ...; krocktrav.config.SOURCE_DIRS), so that outputs never mix with sources"
   shadow:
     enum: [null, minimal, copy-minimal, shallow, full]
     default: null
