@@ -176,3 +176,12 @@ def test_full_disk_under_a_simulation_names_the_mcap(small_disk, tmp_path):
         run_job(cfg, "flat", str(tmp_path / "flat.npy"), 0, str(out))
     assert e.value.errno == errno.ENOSPC
     assert [p.name for p in small_disk.iterdir()] == ["filler"]
+
+
+def test_an_input_error_inside_a_write_keeps_its_own_message(tmp_path):
+    """A missing input read while writing an output is not reported as a failed write."""
+    with pytest.raises(DataError, match=r"in\.npy: file does not exist") as e:
+        with kio.atomic_path(tmp_path / "out.npy"):
+            kio.read_npy(tmp_path / "in.npy")
+    assert not isinstance(e.value, WriteError)
+    assert list(tmp_path.iterdir()) == []

@@ -25,7 +25,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from krocktrav.errors import DataError, MissingFileError, WriteError
+from krocktrav.errors import DataError, KrockError, MissingFileError, WriteError
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -54,7 +54,7 @@ def _why(e: OSError, folder: Path) -> str:
                 return f"no space left on device ({e})"
         except OSError:
             pass
-    return e.strerror or str(e)
+    return str(e)  # with the errno and the file it concerns: "[Errno 5] Input/output error: ..."
 
 
 def _nearly_full(folder: Path) -> bool:
@@ -92,8 +92,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.fsync(f.fileno())  # the data on disk before the name points at it
         os.replace(tmp, path)
         _fsync_dir(path.parent)
-    except WriteError:
-        raise
+    except KrockError:
+        raise  # already names its file (an input the body read, say)
     except OSError as e:
         raise WriteError.of(path, _why(e, path.parent), e) from e
     except Exception as e:
