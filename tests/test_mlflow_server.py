@@ -231,5 +231,9 @@ def test_stop_stops_the_server_it_started(server):
     assert started == _start_time(int(pid))  # the start time is recorded beside the PID
     res = _stop(state)
     assert res.returncode == 0 and f"stopped ({pid})" in res.stderr, res.stderr
-    time.sleep(0.5)
-    assert not Path(f"/proc/{pid}").exists()
+    # Gone, or a zombie its parent (init, in a container not always quick) has not reaped.
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(") ", 1)[1][0]
+    except FileNotFoundError:
+        state = "gone"
+    assert state in ("Z", "gone")
