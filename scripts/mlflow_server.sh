@@ -79,7 +79,7 @@ pid() {
     [[ -f $PIDFILE ]] || return 0
     p="$(sed -n 1p "$PIDFILE" | tr -dc 0-9)"
     t="$(sed -n 2p "$PIDFILE")"
-    [[ -n $p ]] && kill -0 "$p" 2>/dev/null || return 0
+    [[ -n $p ]] && alive "$p" || return 0
     cmd="$(cmdline "$p")"
     if [[ -n $t && $t != "$(started "$p")" ]] || [[ $cmd != *mlflow* || $cmd != *server* ]]; then
         log "PID $p of $PIDFILE is not the server this script started (now: ${cmd:-?}); leaving it alone"
