@@ -29,9 +29,11 @@ os.environ.update(
     PATH=os.path.dirname(sys.executable) + os.pathsep + os.getenv("PATH", "")
 )
 
-# Check the whole config before anything runs; errors name the key.
+# Check the whole config before anything runs; errors name the key. Nested --config
+# values arrive as strings ("train={epochs: 3}" gives '3'): read them as numbers first.
+config.update(kconfig.typed_overrides(config, workflow.config_settings.config or {}))
 try:
-    _checked = kconfig.validate(config, source="config")
+    _checked = kconfig.validate(config, source="config", root=workflow.basedir)
 except kconfig.ConfigError as e:
     raise WorkflowError(str(e))
 config.clear()
@@ -349,3 +351,16 @@ PLAN_TARGETS = (
         f"{R}/plan/reliability.png",
     ]
 )
+
+
+# A tracking server (mlflow.tracking_uri http(s)://) is checked before the first job, not
+# found missing by mlflow_init after every simulation (a dry run does not need it).
+onstart:
+    from krocktrav.learn import tracking as ktracking
+
+    try:
+        ktracking.check_server(
+            config["mlflow"]["tracking_uri"] or "", config["mlflow"]["timeout_s"]
+        )
+    except KrockError as e:
+        raise WorkflowError(f"config: {e}")
