@@ -22,3 +22,4 @@ dependencies:
       - jsonschema==4.26.0
       - opencv-python-headless==5.1.0.95
       - pybullet==3.2.7
+      - rasterio==1.4.4

@@ -428,3 +428,147 @@ def test_bad_map_names_and_models_stop_before_any_job(tmp_path):
         res = snakemake(work, *targets, "-n", "--cores", "2", "--configfile", cfg)
         assert res.returncode != 0
         assert re.search(message, res.stdout + res.stderr), res.stderr[-2000:]
+
+
+# --------------------------------------------------------------------------- GeoTIFF
+
+CRS = "EPSG:32632"
+
+
+def _write_dem(path, hm, pixel_m=None, nodata_box=None, west=500_000.0, north=5_200_000.0):
+    """`hm`'s heights as a north-up GeoTIFF in UTM 32N (rasterio), pixel size `pixel_m`
+    (default the map's), -9999 as nodata over `nodata_box` (rows, cols of the file)."""
+    import rasterio
+    from rasterio.transform import Affine
+
+    px = pixel_m or hm.resolution
+    z = hm.heights[::-1].astype(np.float32).copy()  # file row 0 is the north edge
+    if nodata_box is not None:
+        z[nodata_box] = -9999.0
+    profile = {
+        "driver": "GTiff",
+        "width": z.shape[1],
+        "height": z.shape[0],
+        "count": 1,
+        "dtype": "float32",
+        "crs": CRS,
+        "transform": Affine(px, 0.0, west, 0.0, -px, north),
+        "nodata": -9999.0,
+    }
+    with rasterio.open(path, "w", **profile) as ds:
+        ds.write(z, 1)
+    return path
+
+
+def test_geotiff_in_geotiff_out_keeps_crs_transform_and_nodata(tmp_path):
+    """`krocktrav travmap dem.tif`: a GeoTIFF in the DEM's CRS, one band per heading then
+    min and mean, NaN nodata; each pixel centred on its grid pose (stride 1: the DEM's
+    own transform), values those of the map computed on the same heights, and unknown
+    wherever a patch touches the DEM's no-data."""
+    import subprocess
+    import sys
+
+    import rasterio
+
+    from krocktrav.use import travmap
+    from krocktrav.world.heightmap import Heightmap
+
+    hm = _terrain(origin=(0.0, 0.0), resolution=0.02, size=(4.0, 3.6))
+    box = (slice(20, 40), slice(30, 55))  # near the north-west corner
+    dem = _write_dem(tmp_path / "my_dem.tif", hm, nodata_box=box)
+    model = _model_file(tmp_path / "model.pt", hm=hm)
+    for stride in (1, 5):
+        out = tmp_path / f"out{stride}"
+        res = subprocess.run(
+            [sys.executable, "-m", "krocktrav", "travmap", str(dem), "--model", model]
+            + ["--headings", "4", "--stride-px", str(stride), "--threads", "1"]
+            + ["--tile-px", "60", "--out-dir", str(out)],
+            capture_output=True,
+            text=True,
+        )
+        assert res.returncode == 0, res.stderr[-2000:]
+        with rasterio.open(dem) as src, rasterio.open(out / "travmap.tif") as ds:
+            assert ds.crs == src.crs and ds.crs.to_epsg() == 32632
+            assert ds.count == 4 + 2 and ds.dtypes == ("float32",) * 6
+            assert np.isnan(ds.nodata)
+            assert ds.descriptions[-2:] == ("minimum over headings", "mean over headings")
+            got = ds.read()
+            if stride == 1:
+                assert ds.transform == src.transform and ds.shape == src.shape
+            # Pixel centres sit on the grid poses: grid (gi, gj) is map sample
+            # (gi s, gj s), file row (rows - 1 - gi s).
+            gy = np.arange(0, src.height, stride)
+            for r, c in [(0, 0), (ds.height - 1, ds.width - 1), (3, 7)]:
+                gi = len(gy) - 1 - r
+                expect = src.xy(src.height - 1 - gi * stride, c * stride)
+                assert np.allclose(ds.xy(r, c), expect, atol=1e-6)
+        # Values: the map of the same heights and no-data mask, rows north-up.
+        mask = np.zeros(hm.shape, bool)
+        mask[::-1][box] = True
+        same = Heightmap(hm.heights, 0.02, (0.0, 0.0), nodata=mask)
+        tm = travmap.compute(same, predictor.load(model), 4, stride)
+        want = np.concatenate([tm.probability, tm.minimum[None], tm.mean[None]])[:, ::-1]
+        assert np.array_equal(np.isnan(got), np.isnan(want))
+        assert np.nanmax(np.abs(got - want)) < 1e-4
+        assert np.isfinite(got[-2]).mean() > 0.05
+        # Poses on the no-data box are unknown.
+        gy, gx = travmap.grid_xy(same, stride)
+        on_hole = mask[np.ix_(np.arange(0, hm.shape[0], stride), np.arange(0, hm.shape[1], stride))]
+        assert np.isnan(got[-2][::-1][on_hole]).all() and on_hole.any()
+        info = json.loads((out / "travmap.json").read_text())
+        assert info["geotiff"]["crs"] == CRS and info["files"]["geotiff"] == "travmap.tif"
+        for f in info["files"].values():
+            assert (out / f).stat().st_size > 0
+
+
+def test_geotiff_at_another_resolution_is_resampled_and_a_small_one_refused(tmp_path):
+    """A 4 cm DEM is resampled to the model's 2 cm (GDAL's warper): same CRS and extent,
+    twice the samples; a DEM smaller than one patch names the size it needs."""
+    import rasterio
+
+    from krocktrav.errors import KrockError
+    from krocktrav.use import geotiff, travmap
+
+    hm = _terrain(origin=(0.0, 0.0), resolution=0.04, size=(3.2, 2.4))
+    dem = _write_dem(tmp_path / "coarse.tif", hm)
+    at2, ref = geotiff.read_dem(dem, 0.02)
+    assert at2.resolution == 0.02 and at2.shape == (2 * hm.shape[0], 2 * hm.shape[1])
+    with rasterio.open(dem) as src:
+        assert ref.transform.a == 0.02 and ref.transform.e == -0.02
+        assert (ref.transform.c, ref.transform.f) == (src.transform.c, src.transform.f)
+    # Bilinear: the resampled surface follows the coarse one (interior, away from edges).
+    coarse = hm.heights[2:-2, 2:-2]
+    fine = at2.heights[4:-4:2, 4:-4:2]
+    n = min(coarse.shape[0], fine.shape[0]), min(coarse.shape[1], fine.shape[1])
+    assert np.abs(coarse[: n[0], : n[1]] - fine[: n[0], : n[1]]).max() < 0.1
+    model = _model_file(tmp_path / "model.pt", hm=at2)
+    info = travmap.run(str(dem), model, str(tmp_path / "out"), 2, 10, threads=1)
+    with rasterio.open(tmp_path / "out" / "travmap.tif") as ds:
+        assert ds.transform.a == pytest.approx(0.2) and ds.crs.to_epsg() == 32632
+        assert ds.shape == tuple(info["shape"][1:])
+    small = _terrain(origin=(0.0, 0.0), resolution=0.04, size=(0.8, 0.8))
+    tiny = _write_dem(tmp_path / "tiny.tif", small)
+    with pytest.raises(KrockError, match=r"tiny.tif.*needs at least 1.24 x 1.24 m \(63 x 63"):
+        travmap.run(str(tiny), model, str(tmp_path / "out2"), 2, 10, threads=1)
+    # A DEM in degrees is refused, naming its CRS.
+    import shutil
+
+    shutil.copy(dem, tmp_path / "degrees.tif")
+    with rasterio.open(tmp_path / "degrees.tif", "r+") as ds:
+        ds.crs = "EPSG:4326"
+    with pytest.raises(KrockError, match="degrees.tif.*EPSG:4326.*not projected"):
+        travmap.run(str(tmp_path / "degrees.tif"), model, str(tmp_path / "out3"), 2, 10)
+
+
+def test_tiled_map_equals_the_whole_map(tmp_path):
+    """Tiles much smaller than the map (crops grown by the patch's reach, the lattice
+    anchored at the map's origin) give the whole map's values and unknowns."""
+    from krocktrav.use import travmap
+
+    hm = _terrain()
+    pred = predictor.load(_model_file(tmp_path / "model.pt", hm=hm))
+    whole = travmap.compute(hm, pred, 4, 4)
+    tiled = travmap.compute_tiled(hm, pred, 4, 4, tile_px=37)
+    assert np.array_equal(np.isnan(whole.probability), np.isnan(tiled.probability))
+    assert np.nanmax(np.abs(whole.probability - tiled.probability)) < 1e-4
+    assert np.isfinite(whole.probability).sum() > 2000

@@ -170,10 +170,13 @@ def _evaluation_summary(a):
 
 
 def _travmap(a):
+    from krocktrav.errors import KrockError
     from krocktrav.use import travmap
 
-    travmap.run(
-        a.heightmap,
+    if (a.dem is None) == (a.heightmap is None):
+        raise KrockError("give the heightmap or DEM once: as the argument or --heightmap")
+    info = travmap.run(
+        a.dem or a.heightmap,
         a.model,
         a.out_dir,
         a.headings,
@@ -182,7 +185,10 @@ def _travmap(a):
         a.run_info,
         a.method,
         a.threads,
+        a.tile_px,
     )
+    out = info["files"].get("geotiff") or info["files"]["min"]
+    print(f"{info['map']}: {info['method']} map in {info['seconds']:.1f} s -> {out}")
 
 
 def _probe(a):
@@ -437,15 +443,17 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out-dir", required=True, help="the evaluation folder")
 
     s = cmd("travmap", _travmap, "oriented traversability maps of a heightmap by a model")
-    s.add_argument("--heightmap", required=True, help="terrain/<map>.npy (with its .json)")
-    s.add_argument("--model", required=True, help="a model file (model.pt)")
-    s.add_argument("--out-dir", required=True, help="folder for the arrays and pictures")
+    s.add_argument("dem", nargs="?", help="a GeoTIFF DEM (.tif) or terrain/<map>.npy")
+    s.add_argument("--heightmap", help="terrain/<map>.npy (with its .json) or a GeoTIFF DEM")
+    s.add_argument("--model", help="a model file (model.pt); default: the shipped one-pass net")
+    s.add_argument("--out-dir", help="folder for the maps and pictures (default <name>_travmap)")
     s.add_argument("--headings", type=int, default=32, help="number of headings (default 32)")
     s.add_argument("--stride-px", type=int, default=5, help="grid step in map samples (5)")
     s.add_argument("--geometry", help="patch geometry.json the model must agree with")
     s.add_argument("--run-info", help="selected.json or metrics.json: the model's run id")
     s.add_argument("--method", choices=["auto", "one-pass", "patches"], default="auto")
     s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--tile-px", type=int, default=2000, help="map samples per tile side")
 
     s = cmd("probe", _probe, "network against simulator on the cells of one probe map")
     s.add_argument("--config", required=True)
