@@ -133,3 +133,122 @@ def test_job_key_ignores_key_order_and_follows_values():
     a = tracking.job_key(name="p0", hp={"lr": 0.001, "model": "cnn"})
     assert a == tracking.job_key(hp={"model": "cnn", "lr": 0.001}, name="p0")
     assert a != tracking.job_key(name="p0", hp={"lr": 0.003, "model": "cnn"})
+
+
+def test_training_run_pages_tell_the_truth(tmp_path):
+    """A real training run on a SQLite store: the logged model is named after its point,
+    carries the kept epoch's validation scores (not the first epoch's), the run holds its
+    figures; the registered model loads with mlflow.pyfunc and predicts the network's
+    logits from a batch of patches, checked against its signature; the study run gets the
+    headline metrics from the evaluation summary."""
+    import mlflow
+    import numpy as np
+    import pandas as pd
+    import pytest
+
+    from krocktrav.learn import predictor, select, summary, train
+
+    rng = np.random.default_rng(0)
+    p, n = 33, 480
+    x = rng.normal(0, 0.01, (n, p, p)).astype(np.float32)
+    y = (rng.random(n) < 0.5).astype(np.int8)
+    x[y == 0, :, 24:27] += 0.03 * rng.random((int((y == 0).sum()), 1, 1)).astype(np.float32)
+    results = tmp_path / "results"
+    d = results / "patches" / "toy"
+    d.mkdir(parents=True)
+    np.save(d / "patches.npy", x)
+    samples = pd.DataFrame(
+        {
+            "map": "toy",
+            "seed": 0,
+            "episode": np.arange(n) // 16,
+            "t": np.arange(n) % 16 * 0.1,
+            "index": np.arange(n),
+            "label": y,
+        }
+    )
+    samples.iloc[:360].to_parquet(results / "train.parquet")
+    samples.iloc[360:].to_parquet(results / "validation.parquet")
+    (results / "geometry.json").write_text(json.dumps({"pixels": p, "resolution_m": 0.02}))
+    assert _init(results).returncode == 0
+    study_json = str(results / "mlflow/study.json")
+    hp = {
+        "model": "cnn",
+        "epochs": 4,
+        "tail_epochs": 1,
+        "tail_lr_factor": 0.01,
+        "batch_size": 32,
+        "lr": 3e-3,
+        "weight_decay": 0.0,
+        "seed": 0,
+        "patience": None,
+        "augment": {"mirror": True, "noise_m": 0.002, "dropout_p": 0.0, "dropout_px": 6},
+        "baseline": {"trees": 5, "min_samples_leaf": 1, "cell_px": 8, "orientations": 9},
+    }
+    out = results / "models" / "p3"
+    result = train.run(
+        hp,
+        "p3",
+        1,
+        "cpu",
+        str(results / "train.parquet"),
+        str(results / "validation.parquet"),
+        [str(d)],
+        str(results / "geometry.json"),
+        study_json,
+        str(out),
+    )
+    client = mlflow.MlflowClient()
+    model = mlflow.get_logged_model(result["model_id"])
+    assert model.name == "p3-cnn"
+    on_page = {m.key: m for m in model.metrics}
+    assert on_page["val_auc"].value == pytest.approx(result["val_auc"])
+    assert on_page["val_auc"].step == result["epoch"]
+    history = client.get_metric_history(result["run_id"], "val_auc")
+    assert max(h.value for h in history) == pytest.approx(result["val_auc"])
+    # The kept epoch is a later one (seeded): the first epoch's score is not on the page.
+    assert result["epoch"] > 0 and history[0].value < result["val_auc"]
+    artifacts = {a.path for a in client.list_artifacts(result["run_id"], "figures")}
+    assert artifacts == {
+        "figures/curves.png",
+        "figures/confusion_matrix.png",
+        "figures/reliability.png",
+    }
+
+    chosen = select.select(
+        [str(out / "metrics.json")],
+        [str(out / "model.pt")],
+        str(results / "models/selected.json"),
+        str(results / "models/selected/model.pt"),
+        str(results / "models/sweep.csv"),
+        study_json,
+    )
+    reg = chosen["registered"]
+    loaded = mlflow.pyfunc.load_model(f"models:/{reg['name']}/{reg['version']}")
+    sig = loaded.metadata.signature.inputs.to_dict()[0]
+    assert tuple(sig["tensor-spec"]["shape"]) == (-1, 1, p, p)
+    batch = x[360:376]
+    got = np.asarray(loaded.predict(batch[:, None]))
+    ours = predictor.load(out / "model.pt")
+    np.testing.assert_allclose(got, ours.logits(batch), atol=1e-5)
+    with pytest.raises(Exception, match="shape"):  # the signature refuses a wrong patch size
+        loaded.predict(np.zeros((2, 1, p + 2, p + 2), np.float32))
+
+    study = json.loads(Path(study_json).read_text())
+    summary.log_headline(
+        study,
+        {
+            "maps": ["a", "b"],
+            "selected": "p3",
+            "selected_model": "cnn",
+            "selected_val_auc": result["val_auc"],
+            "test_auc_mean": 0.91,
+            "test_auc_mean_lo": 0.85,
+            "test_auc_mean_hi": 0.95,
+            "test_maps_in_mean": 2,
+        },
+    )
+    run = client.get_run(study["study_run_id"])
+    assert run.data.metrics["test_auc_mean"] == 0.91
+    assert run.data.metrics["selected_val_auc"] == pytest.approx(result["val_auc"])
+    assert run.data.tags["krocktrav.selected"] == "p3 (cnn)"

@@ -115,6 +115,8 @@ def run(
         "test_maps": len(maps),
         "test_maps_in_mean": int(sel["test_maps_in_mean"]),
         "selected": chosen["point"],
+        "selected_model": chosen["hyperparameters"]["model"],
+        "selected_val_auc": chosen["val_auc"],
         **{
             k: float(sel[k])
             for k in models.columns
@@ -186,8 +188,43 @@ def curve_figure(curve, evaluations: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+# The study run's headline: the selected model's scores over the evaluated maps.
+HEADLINE = (
+    "selected_val_auc",
+    "test_auc_mean",
+    "test_auc_mean_lo",
+    "test_auc_mean_hi",
+    "test_average_precision_mean",
+    "test_ece_mean",
+    "test_maps_in_mean",
+)
+
+
+def log_headline(study: dict, summary: dict) -> None:
+    """The selected model's headline metrics on the study run itself (its page showed
+    none). Written here, by the summary, so that the study run never depends on the test
+    maps in Snakemake's graph; a later summary (another set of maps) overwrites them, and
+    the tag krocktrav.headline_maps says which set they are of."""
+    import time
+
+    import mlflow
+    from mlflow.entities import Metric
+
+    from krocktrav.learn import tracking
+
+    ts = int(time.time() * 1000)
+    values = tracking.finite({k: summary[k] for k in HEADLINE if k in summary})
+    client = mlflow.MlflowClient()
+    run_id = study["study_run_id"]
+    client.log_batch(run_id, metrics=[Metric(k, v, ts, 0) for k, v in values.items()])
+    client.set_tag(
+        run_id, "krocktrav.selected", f"{summary['selected']} ({summary.get('selected_model', '')})"
+    )
+    client.set_tag(run_id, "krocktrav.headline_maps", ",".join(summary["maps"])[:5000])
+
+
 def _log_run(study_json: str, summary: dict, out: Path) -> None:
-    """A new child run for this set of maps (never the study run, which stays as trained)."""
+    """A new child run for this set of maps, and the headline on the study run."""
     import mlflow
 
     from krocktrav.learn import tracking
@@ -213,3 +250,4 @@ def _log_run(study_json: str, summary: dict, out: Path) -> None:
         for f in summary["files"]:
             mlflow.log_artifact(str(out / f))
         mlflow.log_artifact(str(out / "summary.json"))
+    log_headline(study, summary)

@@ -10,7 +10,9 @@ Runs: one parent run per study (`mlflow-init`, found again rather than duplicate
 the job reruns); under it one child run per sweep point and per learning-curve model
 (params, per-epoch metrics, the model in MLflow's pytorch or sklearn flavour with a
 signature and input example, the datasets as inputs), one per test map's evaluation and
-one per evaluated set of maps (summary). A finished run is never written into again.
+one per evaluated set of maps (summary). A finished run is never written into again,
+but for the study run, which takes the selected model's headline metrics from the
+summary (learn.summary.log_headline).
 """
 
 from __future__ import annotations
@@ -295,32 +297,45 @@ def dataset(samples, name: str, source: str | None = None):
 
 
 class TrainingRun:
-    def __init__(self, run_id: str):
-        self.run_id = run_id
+    def __init__(self, run_id: str, name: str = "model"):
+        self.run_id, self.name = run_id, name
+        self.history: list[dict] = []  # per-epoch metrics, for the curves figure
 
     def log_epoch(self, m: dict, step: int) -> None:
         import mlflow
 
+        self.history.append({"epoch": step, **m})
         mlflow.log_metrics(finite(m), step=step)
 
     def finish(self, result: dict, model, val_set) -> None:
-        """Best-epoch metrics, calibration and the model (MLflow flavour + our file)."""
+        """Kept-epoch metrics, calibration, the figures and the model (MLflow flavour +
+        our file). Everything is logged at the kept epoch's step: MLflow links a logged
+        model to its run's metrics at the model's step, so the model page shows the
+        kept epoch's validation scores (at step 0 it showed the first epoch's)."""
         import mlflow
 
+        from krocktrav.learn import figures
+
+        step = int(result["epoch"])
         keys = ("val_auc", "val_accuracy", "val_precision", "val_recall", "val_f1")
-        mlflow.log_metrics(finite({f"best_{k}": result[k] for k in keys if k in result}))
-        mlflow.log_metrics(
-            finite({k: result[k] for k in ("temperature", "val_ece_before", "val_ece_after")})
-        )
-        mlflow.log_metrics(
-            finite({"best_epoch": result["epoch"], "epochs_run": result["epochs_run"]})
-        )
-        result["model_id"] = log_model(model, val_set.patches(np.arange(min(4, len(val_set)))))
+        best = {f"best_{k}": result[k] for k in keys if k in result}
+        cal = {k: result[k] for k in ("temperature", "val_ece_before", "val_ece_after")}
+        runs = {"best_epoch": result["epoch"], "epochs_run": result["epochs_run"]}
+        mlflow.log_metrics(finite(best | cal | runs), step=step)
+        logits = model.logits(val_set.patches())
+        for name, fig in figures.training_figures(
+            self.history, val_set.labels, logits, model.temperature, step
+        ).items():
+            mlflow.log_figure(fig, f"figures/{name}.png")
+            figures.close(fig)
+        example = val_set.patches(np.arange(min(4, len(val_set))))
+        result["model_id"] = log_model(model, example, f"{self.name}-{model.name}", step)
 
 
-def log_model(model, example: np.ndarray) -> str:
+def log_model(model, example: np.ndarray, name: str = "model", step: int = 0) -> str:
     """The model in MLflow's own flavour (pytorch, or sklearn for the baseline), with a
-    signature and input example; returns its logged-model id."""
+    signature and input example, named `name` (e.g. p8-onepass) and linked to its run's
+    metrics at `step`; returns its logged-model id."""
     import mlflow
     from mlflow.models import infer_signature
 
@@ -332,13 +347,14 @@ def log_model(model, example: np.ndarray) -> str:
         feats = baseline.hog_features(example, b["cell_px"], b["orientations"])
         info = mlflow.sklearn.log_model(
             model.forest,
-            name="model",
+            name=name,
             signature=infer_signature(feats, model.forest.predict_proba(feats)),
             input_example=feats,
             serialization_format="skops",
             skops_trusted_types=baseline.TRUSTED,
             pip_requirements=_pins("scikit-learn", "skops", "numpy"),
             params=params,
+            step=step,
             tags={"krocktrav.input": "HOG features: krocktrav.learn.baseline.hog_features"},
         )
     else:
@@ -350,13 +366,17 @@ def log_model(model, example: np.ndarray) -> str:
             out = net(x).numpy()
         info = mlflow.pytorch.log_model(
             net,
-            name="model",
+            name=name,
             signature=infer_signature(x.numpy(), out),
             input_example=x.numpy(),
             serialization_format="pt2",
             pip_requirements=_pins("torch", "numpy"),
             params=params,
-            tags={"krocktrav.input": "(n, 1, p, p) heights relative to the pose; logits out"},
+            step=step,
+            tags={
+                "krocktrav.input": "(n, 1, p, p) heights relative to the pose; logits out: "
+                "P(traversable) = sigmoid(logit / temperature)"
+            },
         )
     return info.model_id
 
@@ -410,7 +430,7 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
         )
         mlflow.log_input(train_data, context="training")
         mlflow.log_input(val_data, context="validation")
-        yield TrainingRun(run.info.run_id)
+        yield TrainingRun(run.info.run_id, name)
 
 
 @contextlib.contextmanager
