@@ -26,6 +26,7 @@ include: "workflow/rules/explain.smk"
 include: "workflow/rules/probe.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/plan.smk"
+include: "workflow/rules/ship.smk"
 
 
 rule all:

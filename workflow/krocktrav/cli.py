@@ -191,6 +191,17 @@ def _travmap(a):
     print(f"{info['map']}: {info['method']} map in {info['seconds']:.1f} s -> {out}")
 
 
+def _ship_model(a):
+    from krocktrav.learn import ship
+
+    card = ship.ship(a.results, a.out_dir, a.point)
+    t = card["test"]
+    print(
+        f"shipped {card['point']} ({card['model']}, {card['file_bytes']:,} bytes): test AUC "
+        f"{t['auc_mean']} {t['auc_mean_95']} over {t['maps_in_mean']} maps -> {a.out_dir}"
+    )
+
+
 def _probe(a):
     from krocktrav import config
     from krocktrav.use import probe
@@ -454,6 +465,13 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--method", choices=["auto", "one-pass", "patches"], default="auto")
     s.add_argument("--threads", type=int, default=2)
     s.add_argument("--tile-px", type=int, default=2000, help="map samples per tile side")
+
+    s = cmd(
+        "ship-model", _ship_model, "copy a study's one-pass model into the package, with its card"
+    )
+    s.add_argument("--results", required=True, help="a finished study's results folder")
+    s.add_argument("--point", help="the sweep point (default: the one-pass network's)")
+    s.add_argument("--out-dir", default="workflow/krocktrav/models", help="package models folder")
 
     s = cmd("probe", _probe, "network against simulator on the cells of one probe map")
     s.add_argument("--config", required=True)
