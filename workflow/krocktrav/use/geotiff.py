@@ -150,7 +150,8 @@ def read_dem(path: str | Path, resolution_m: float) -> tuple[Heightmap, GeoRef]:
     if nodata.any():
         # Never read where it matters (a patch touching no-data is unknown); finite for
         # the Heightmap and the network's canvas.
-        raw = np.where(nodata, np.float32(np.median(raw[~nodata])), raw)
+        fill = np.float32(np.mean(raw, where=~nodata, dtype=np.float64))  # no copy of raw
+        raw = np.where(nodata, fill, raw)
     hm = Heightmap(
         np.ascontiguousarray(raw, np.float32),
         resolution_m,
