@@ -572,3 +572,33 @@ def test_tiled_map_equals_the_whole_map(tmp_path):
     assert np.array_equal(np.isnan(whole.probability), np.isnan(tiled.probability))
     assert np.nanmax(np.abs(whole.probability - tiled.probability)) < 1e-4
     assert np.isfinite(whole.probability).sum() > 2000
+
+
+def test_int16_geotiff_with_scale_offset_and_nodata_reads_as_metres(tmp_path):
+    """An integer DEM (millimetres, GDAL scale and offset) reads as float metres, its
+    nodata value marked, rows flipped to south-up."""
+    import rasterio
+    from rasterio.transform import Affine
+
+    from krocktrav.use import geotiff
+
+    z = (np.arange(100 * 120).reshape(100, 120) % 300).astype(np.int16)
+    z[5:9, 5:9] = -32768
+    with rasterio.open(
+        tmp_path / "mm.tif",
+        "w",
+        driver="GTiff",
+        width=120,
+        height=100,
+        count=1,
+        dtype="int16",
+        crs=CRS,
+        transform=Affine(0.02, 0, 5e5, 0, -0.02, 5.2e6),
+        nodata=-32768,
+    ) as ds:
+        ds.write(z, 1)
+        ds.scales, ds.offsets = (0.001,), (10.0,)
+    hm, ref = geotiff.read_dem(tmp_path / "mm.tif", 0.02)
+    assert hm.heights.dtype == np.float32 and ref.flipped
+    np.testing.assert_allclose(hm.heights[-1, :3], [10.0, 10.001, 10.002], atol=1e-5)
+    assert hm.nodata.sum() == 16 and hm.nodata[::-1][5:9, 5:9].all()

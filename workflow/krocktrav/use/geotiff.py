@@ -91,7 +91,12 @@ def read_dem(path: str | Path, resolution_m: float) -> tuple[Heightmap, GeoRef]:
         if t.b != 0 or t.d != 0:
             raise DataError(f"{path}: rotated or sheared transform {tuple(t)[:6]}; not supported")
         unit = _metres_per_unit(crs, path)
-        masked = ds.read(1, masked=True)
+        # float32 whatever the file's type (an int16 DEM cannot hold NaN), its scale
+        # and offset applied (GDAL's per-band metadata).
+        masked = ds.read(1, masked=True, out_dtype="float32")
+        scale, offset = ds.scales[0], ds.offsets[0]
+        if (scale, offset) != (1.0, 0.0):
+            masked = masked * np.float32(scale) + np.float32(offset)
         nodata_value = ds.nodata
         source = {
             "file": str(path),
