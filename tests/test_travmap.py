@@ -517,6 +517,7 @@ def test_geotiff_in_geotiff_out_keeps_crs_transform_and_nodata(tmp_path):
         assert np.isnan(got[-2][::-1][on_hole]).all() and on_hole.any()
         info = json.loads((out / "travmap.json").read_text())
         assert info["geotiff"]["crs"] == CRS and info["files"]["geotiff"] == "travmap.tif"
+        assert info["unknown_fraction"]["headings"] == pytest.approx(np.isnan(got[:4]).mean())
         for f in info["files"].values():
             assert (out / f).stat().st_size > 0
 

@@ -517,13 +517,14 @@ def run(
         mean = np.full_like(minimum, np.nan)
         q = max(1, -(-max(len(gx), len(gy)) // _PREVIEW_SIDE))
         kept = np.full((n_headings, -(-len(gy) // q), -(-len(gx) // q)), np.nan, np.float32)
-        t0 = time.perf_counter()
+        t0, unknown_count = time.perf_counter(), 0
         with geotiff.MapWriter(
             out / files["geotiff"], ref, stride_px, headings(n_headings), (len(gy), len(gx))
         ) as w:
             for gi, gj, block, tile in tiles(hm, pred, n_headings, stride_px, method, tile_px):
                 w.write(gi, gj, block)
                 last = tile
+                unknown_count += int(np.isnan(block).sum())
                 h_, w_ = block.shape[1:]
                 minimum[gi : gi + h_, gj : gj + w_] = block.min(axis=0)
                 mean[gi : gi + h_, gj : gj + w_] = block.mean(axis=0)
@@ -552,7 +553,7 @@ def run(
             time.perf_counter() - t0,
         )
         unknown = {
-            "headings": None,  # of the GeoTIFF's bands; not held in memory
+            "headings": unknown_count / (n_headings * minimum.size),
             "min": float(np.isnan(minimum).mean()),
         }
         shape = [n_headings, len(gy), len(gx)]
