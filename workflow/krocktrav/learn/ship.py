@@ -160,8 +160,10 @@ def card_markdown(card: dict) -> str:
         f"- Output: {card['value']}.",
         f"- Parameters: {card['parameters']:,}; content SHA-256 `{card['content_sha256']}`.",
         f"- Patch: {g['pixels']} x {g['pixels']} px at {g['resolution_m']} m, "
-        f"{g['behind_m']} m behind and {g['ahead_m']} m ahead of the pose "
-        f"(pose at row {g['pose_row']}, column {g['pose_col']}).",
+        f"{g['behind_m']} m behind and {g['ahead_m']} m ahead of the pose.",
+        f"- Label: traversable when Krock advances more than "
+        f"{g.get('threshold_m', float('nan')):.3f} m in {g.get('window_s', float('nan')):g} s "
+        "from the pose without a fall (threshold: the study's flat-ground calibration).",
         f"- Calibration: temperature {c['temperature']:.3f} fitted on validation "
         f"(ECE {c.get('val_ece_before', float('nan')):.3f} -> "
         f"{c.get('val_ece_after', float('nan')):.3f}).",
