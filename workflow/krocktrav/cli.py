@@ -175,10 +175,12 @@ def _travmap(a):
 
     if (a.dem is None) == (a.heightmap is None):
         raise KrockError("give the heightmap or DEM once: as the argument or --heightmap")
+    path = a.dem or a.heightmap
+    out_dir = a.out_dir or travmap.default_out_dir(path)
     info = travmap.run(
-        a.dem or a.heightmap,
+        path,
         a.model,
-        a.out_dir,
+        out_dir,
         a.headings,
         a.stride_px,
         a.geometry,
@@ -187,7 +189,7 @@ def _travmap(a):
         a.threads,
         a.tile_px,
     )
-    out = info["files"].get("geotiff") or info["files"]["min"]
+    out = os.path.join(out_dir, info["files"].get("geotiff") or info["files"]["min"])
     print(f"{info['map']}: {info['method']} map in {info['seconds']:.1f} s -> {out}")
 
 

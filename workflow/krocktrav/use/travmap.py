@@ -459,7 +459,8 @@ def _preview(hm: Heightmap, tm: TravMap) -> tuple[Heightmap, TravMap]:
     return small, sub
 
 
-def _default_out_dir(heightmap_path: str) -> str:
+def default_out_dir(heightmap_path: str) -> str:
+    """<heightmap name>_travmap, in the current folder."""
     return f"{Path(heightmap_path).stem}_travmap"
 
 
@@ -494,7 +495,7 @@ def run(
     torch.set_num_threads(threads)
     if model_path is None:
         model_path = str(shipped.default_model())
-    out_dir = out_dir or _default_out_dir(heightmap_path)
+    out_dir = out_dir or default_out_dir(heightmap_path)
     pred = predictor.load(model_path)
     geo = geometry_of(pred, model_path)
     if geometry_json is not None:
