@@ -170,18 +170,37 @@ def _evaluation_summary(a):
 
 
 def _travmap(a):
+    from krocktrav.errors import KrockError
     from krocktrav.use import travmap
 
-    travmap.run(
-        a.heightmap,
+    if (a.dem is None) == (a.heightmap is None):
+        raise KrockError("give the heightmap or DEM once: as the argument or --heightmap")
+    path = a.dem or a.heightmap
+    out_dir = a.out_dir or travmap.default_out_dir(path)
+    info = travmap.run(
+        path,
         a.model,
-        a.out_dir,
+        out_dir,
         a.headings,
         a.stride_px,
         a.geometry,
         a.run_info,
         a.method,
         a.threads,
+        a.tile_px,
+    )
+    out = os.path.join(out_dir, info["files"].get("geotiff") or info["files"]["min"])
+    print(f"{info['map']}: {info['method']} map in {info['seconds']:.1f} s -> {out}")
+
+
+def _ship_model(a):
+    from krocktrav.learn import ship
+
+    card = ship.ship(a.results, a.out_dir, a.point)
+    t = card["test"]
+    print(
+        f"shipped {card['point']} ({card['model']}, {card['file_bytes']:,} bytes): test AUC "
+        f"{t['auc_mean']} {t['auc_mean_95']} over {t['maps_in_mean']} maps -> {a.out_dir}"
     )
 
 
@@ -473,15 +492,24 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out-dir", required=True, help="the evaluation folder")
 
     s = cmd("travmap", _travmap, "oriented traversability maps of a heightmap by a model")
-    s.add_argument("--heightmap", required=True, help="terrain/<map>.npy (with its .json)")
-    s.add_argument("--model", required=True, help="a model file (model.pt)")
-    s.add_argument("--out-dir", required=True, help="folder for the arrays and pictures")
+    s.add_argument("dem", nargs="?", help="a GeoTIFF DEM (.tif) or terrain/<map>.npy")
+    s.add_argument("--heightmap", help="terrain/<map>.npy (with its .json) or a GeoTIFF DEM")
+    s.add_argument("--model", help="a model file (model.pt); default: the shipped one-pass net")
+    s.add_argument("--out-dir", help="folder for the maps and pictures (default <name>_travmap)")
     s.add_argument("--headings", type=int, default=32, help="number of headings (default 32)")
     s.add_argument("--stride-px", type=int, default=5, help="grid step in map samples (5)")
     s.add_argument("--geometry", help="patch geometry.json the model must agree with")
     s.add_argument("--run-info", help="selected.json or metrics.json: the model's run id")
     s.add_argument("--method", choices=["auto", "one-pass", "patches"], default="auto")
     s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--tile-px", type=int, default=2000, help="map samples per tile side")
+
+    s = cmd(
+        "ship-model", _ship_model, "copy a study's one-pass model into the package, with its card"
+    )
+    s.add_argument("--results", required=True, help="a finished study's results folder")
+    s.add_argument("--point", help="the sweep point (default: the one-pass network's)")
+    s.add_argument("--out-dir", default="workflow/krocktrav/models", help="package models folder")
 
     s = cmd("probe", _probe, "network against simulator on the cells of one probe map")
     s.add_argument("--config", required=True)
