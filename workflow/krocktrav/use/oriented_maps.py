@@ -97,6 +97,7 @@ def save(maps: OrientedMaps, out_dir: str | Path, files: dict | None = None, **i
     write_npy(out / FILES["headings"], maps.probs)
     write_npy(out / FILES["min"], minimum)
     write_npy(out / FILES["mean"], mean)
+    # The maps' own geometry wins over what the maker passes (the same keys, from them).
     sidecar = {
         **info,
         "shape": [k, ny, nx],
@@ -108,7 +109,7 @@ def save(maps: OrientedMaps, out_dir: str | Path, files: dict | None = None, **i
             "headings": float(np.isnan(maps.probs).mean()),
             "min": float(np.isnan(minimum).mean()),
         },
-        "files": files if files is not None else list(FILES.values()),
+        "files": files if files is not None else info.get("files", list(FILES.values())),
     }
     write_json(out / SIDECAR, sidecar)
     return sidecar

@@ -39,7 +39,8 @@ from krocktrav.data.patches import (
     touches_nodata,
 )
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, write_json, write_npy
+from krocktrav.io import read_json, write_json
+from krocktrav.use import oriented_maps
 from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)
@@ -418,9 +419,7 @@ def sha256(path: str | Path) -> str:
 
 
 FILES = {
-    "headings": "headings.npy",
-    "min": "min.npy",
-    "mean": "mean.npy",
+    **oriented_maps.FILES,  # headings.npy, min.npy, mean.npy
     "min_png": "min.png",
     "headings_png": "headings.png",
     "view3d_png": "view3d.png",
@@ -560,9 +559,6 @@ def run(
         shape = [n_headings, len(gy), len(gx)]
     else:
         tm = compute_tiled(hm, pred, n_headings, stride_px, method, tile_px)
-        write_npy(out / files["headings"], tm.probability)
-        write_npy(out / files["min"], tm.minimum)
-        write_npy(out / files["mean"], tm.mean)
         pic_hm, pic_tm = _preview(hm, tm)
         unknown = {
             "headings": float(np.isnan(tm.probability).mean()),
@@ -612,6 +608,17 @@ def run(
             "source": ref.source,
         }
     travmap_figures.draw_all(pic_hm, pic_tm, name, out, files)
-    write_json(out / "travmap.json", info)
+    if as_geotiff:
+        write_json(out / oriented_maps.SIDECAR, info)
+    else:  # the arrays and the sidecar through the one writer of the oriented-map files
+        ny, nx = tm.probability.shape[1:]
+        d = tm.resolution_m
+        maps = oriented_maps.OrientedMaps(
+            tm.probability,
+            tm.headings_rad,
+            tm.origin_m[0] + d * np.arange(nx),
+            tm.origin_m[1] + d * np.arange(ny),
+        )
+        oriented_maps.save(maps, out, **info)
     log.info("travmap %s: %s, unknown %s -> %s", name, tm.method, unknown, out)
     return info
