@@ -61,4 +61,7 @@ probe:
 plan:
   maps: ["*"]
   pairs_per_map: 14
+  # terrain_open walks the terrain cost's refused plans too: with network_open and the
+  # straight line, three walks on every pair (the feasibility reference needs them).
+  methods: [network, network_open, terrain, terrain_open, straight]
   tune: {maps: ["train_*_01"], pairs_per_map: 10, failure_m: [10.0, 40.0]}

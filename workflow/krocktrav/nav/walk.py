@@ -264,14 +264,16 @@ def replanner(planner, plan: dict, paths: list):
         bound = None if state["cost"] is None else state["cost"] * max(left, 0.2)
         res = planner.replan((x, y, yaw), goal, bound)
         new_p = res.predicted_success if res.waypoints else None
-        keep_p = planner.predict(rest) if len(rest) >= 2 else None
+        # At the end of the plan nothing is left to risk on the maps: pursuit goes on to
+        # the goal (a new plan from so near may not exist: the turning radius).
+        keep_p = planner.predict(rest) if len(rest) >= 2 and rest_len > 1e-6 else 1.0
         rec = {"predicted_success": new_p, "current_predicted_success": keep_p, "path": None}
-        if res.status == "path" and (keep_p is None or new_p >= keep_p):
+        if res.status == "path" and new_p >= keep_p:
             state["waypoints"], state["cost"] = np.asarray(res.waypoints, float), res.cost
             rec["action"], rec["path"] = "switch", _thin(state["waypoints"][:, :2])
             paths.append(rec)
             return state["waypoints"][:, :2]
-        if keep_p is not None and keep_p >= planner.min_success:
+        if keep_p >= planner.min_success:
             rec["action"] = "keep"
             paths.append(rec)
             return KEEP

@@ -344,7 +344,7 @@ properties:
         items: {enum: [network, network_open, straight, terrain, terrain_open, truth]}
         minItems: 1
         uniqueItems: true
-        default: [network, network_open, terrain, straight]
+        default: [network, network_open, terrain, terrain_open, straight]
         description: "network: plan on the model's oriented maps and replan every replan_s while walking (closed loop); network_open: the same maps, planned once (open loop: the gain of replanning is measured against it); terrain / terrain_open: a slope and step cost from the heightmap (no learning); truth: maps measured in the simulator, closed loop (the oracle; costly: plan.truth); straight: walk the straight line"
       min_success:
         description: "a plan predicted to succeed less often than this is refused (\"no path\", with the reason); auto: chosen per map kind on the training maps (plan.tune), never on the test maps"
