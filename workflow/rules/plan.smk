@@ -230,7 +230,7 @@ rule plan_summary:
         reliability=report(
             f"{R}/plan/reliability.png",
             caption="../report/plan_reliability.rst",
-            category="10. Navigation",
+            category="9. Navigation",
         ),
     log:
         f"{R}/logs/plan_summary.log",
@@ -269,7 +269,7 @@ rule plan_figure:
         report(
             f"{R}/plan/{{map}}/paths.png",
             caption="../report/plan_paths.rst",
-            category="10. Navigation",
+            category="9. Navigation",
             labels={"map": "{map}"},
         ),
     log:
@@ -300,7 +300,7 @@ rule plan_gif:
         report(
             f"{R}/plan/walk.gif",
             caption="../report/plan_walk.rst",
-            category="10. Navigation",
+            category="9. Navigation",
         ),
     log:
         f"{R}/logs/plan_gif.log",
