@@ -1,0 +1,155 @@
+"""The result tables of README.md and docs/planning.md, written from a study's results.
+
+Each table sits between `<!-- table:NAME -->` and `<!-- /table:NAME -->` in the files
+named; the command replaces what is between the markers and nothing else, so no number
+in them is typed by hand.
+
+    python benchmarks/readme_tables.py --results results README.md docs/planning.md
+    python benchmarks/readme_tables.py --results results --print    # to the terminal
+
+Tables: `models` (every model on the test maps, results/evaluation/models.csv with the
+sweep's validation), `maps` (the selected model per test map, evaluation/summary.csv),
+`selection` (models/selected.json), `navigation` (plan/summary.json over all maps, and
+the paired differences), `navigation_maps` (the same per map).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from plan_trials import table as navigation_table  # noqa: E402
+
+
+def _f(v, d: int = 3) -> str:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return "-"
+    return "-" if math.isnan(x) else f"{x:.{d}f}"
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def models(results: Path) -> str:
+    rows = _rows(results / "evaluation/models.csv")
+    n = rows[0]["test_maps_in_mean"]
+    out = [
+        f"Every model on the test maps (`results/evaluation/models.csv`), the mean test AUC "
+        f"over {n} maps (`test_maps_in_mean`) with its 95% interval:",
+        "",
+        "| model (point) | lr, seed | validation AUC | mean test AUC [95%] | real_jacksboro AUC "
+        "| test ECE | parameters | train s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        name = r["model_name"]
+        frac = float(r["train_fraction"])
+        tag = f"{name}, {frac:.0%} of runs" if frac < 1 else name
+        tag += ", selected" if r["selected"] == "True" else ""
+        lr = "-" if r["model"] == "hog_rf" else r["lr"]
+        out.append(
+            f"| {r['model']} ({tag}) | {lr}, {r['seed']} | {_f(r['val_auc'])} "
+            f"| {_f(r['test_auc_mean'])} "
+            f"[{_f(r['test_auc_mean_lo'])}, {_f(r['test_auc_mean_hi'])}] "
+            f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
+            f"| {int(float(r['parameters'])):,} | {float(r['train_s']):.0f} |"
+        )
+    return "\n".join(out)
+
+
+def maps(results: Path) -> str:
+    rows = _rows(results / "evaluation/summary.csv")
+    out = [
+        "| map | runs | samples | traversable | AUC [95% over runs] | accuracy (majority) "
+        "| ECE before -> after |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        auc = (
+            "one class"
+            if r["single_class"] == "True"
+            else f"{_f(r['auc'])} [{_f(r['auc_lo'])}, {_f(r['auc_hi'])}]"
+        )
+        out.append(
+            f"| {r['map']} | {r['runs']} | {r['samples']} | {_f(r['traversable_fraction'], 2)} "
+            f"| {auc} | {_f(r['accuracy'])} ({_f(r['majority_accuracy'])}) "
+            f"| {_f(r['ece_before'])} -> {_f(r['ece'])} |"
+        )
+    return "\n".join(out)
+
+
+def selection(results: Path) -> str:
+    s = json.loads((results / "models/selected.json").read_text())
+    cands = sorted(s["candidates"].items(), key=lambda kv: -kv[1])
+    best = cands[0]
+    tie = "a tie" if s.get("tie") else "not a tie"
+    listed = ", ".join(f"{p} {v:.3f}" for p, v in cands)
+    return (
+        f"Selected: `{best[0]}` ({s['configuration']['model']}, validation AUC {best[1]:.3f}); "
+        f"ahead of the next by {s['gap']:.4f}, {tie} by the seed spread "
+        f"(`results/models/selected.json`). Validation AUC of every point: {listed}."
+    )
+
+
+def navigation(results: Path, per_map: bool) -> str:
+    summary = json.loads((results / "plan/summary.json").read_text())
+    text = navigation_table(summary).splitlines()
+    if not per_map:
+        keep = [
+            ln for ln in text if not ln.startswith("| ") or "| all |" in ln or "| method |" in ln
+        ]
+        return "\n".join(keep)
+    return "\n".join(text)
+
+
+TABLES = {
+    "models": models,
+    "maps": maps,
+    "selection": selection,
+    "navigation": lambda r: navigation(r, per_map=False),
+    "navigation_maps": lambda r: navigation(r, per_map=True),
+}
+
+
+def fill(text: str, results: Path) -> tuple[str, list[str]]:
+    done = []
+
+    def sub(m: re.Match) -> str:
+        name = m.group(1)
+        done.append(name)
+        return f"<!-- table:{name} -->\n{TABLES[name](results)}\n<!-- /table:{name} -->"
+
+    pat = re.compile(r"<!-- table:(\w+) -->.*?<!-- /table:\1 -->", re.S)
+    return pat.sub(sub, text), done
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--results", default="results")
+    p.add_argument("--print", action="store_true", help="print every table instead")
+    p.add_argument("files", nargs="*", help="Markdown files with table markers")
+    a = p.parse_args()
+    results = Path(a.results)
+    if a.print:
+        for name, fn in TABLES.items():
+            print(f"## {name}\n\n{fn(results)}\n")
+        return
+    for f in a.files:
+        path = Path(f)
+        new, done = fill(path.read_text(), results)
+        path.write_text(new)
+        print(f"{f}: {', '.join(done) or 'no table markers'}")
+
+
+if __name__ == "__main__":
+    main()
