@@ -34,11 +34,13 @@ train:
   epochs: 2
   tail_epochs: 1
   batch_size: 128
-  # 9 points: the thesis's MicroResNet7x7-SE over two learning rates and two seeds (the
-  # seed spread tells a tie from a win), its 3x3 variant, the wheeled-robot paper's CNN,
-  # the HOG + random-forest baseline on two seeds and the one-pass network.
+  # 7 points: the thesis's MicroResNet7x7-SE on two seeds (the seed spread tells a tie
+  # from a win; at lr 0.001 it scored the same as at 0.003 within 0.002, so that second
+  # rate gave way to the navigation stage in the 30-minute budget), its 3x3 variant and
+  # the wheeled-robot paper's CNN at lr 0.001, the HOG + random-forest baseline on two
+  # seeds and the one-pass network.
   sweep:
-    - {model: [microresnet7_se], lr: [0.001, 0.003], seed: [0, 1]}
+    - {model: [microresnet7_se], lr: [0.003], seed: [0, 1]}
     - {model: [microresnet3, cnn], lr: [0.001], seed: [0]}
     - {model: [hog_rf], seed: [0, 1]}
     # The one-pass network (docs/travmap.md): its AUC beside the others.
