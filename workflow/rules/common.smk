@@ -270,11 +270,14 @@ PLAN_BACKGROUND = next(
 PLAN_GIF_METHOD = next((m for m in PLAN_METHODS if m != "straight"), PLAN_METHODS[0])
 
 
-def plan_cfg(keys, *sections, **override):
+def plan_cfg(keys, *sections, walks=False, **override):
     """Only the plan keys a rule uses (and whole sections), as one shell-quoted JSON
-    argument: changing the time limit does not redraw the pairs."""
+    argument: changing the time limit does not redraw the pairs. `walks`: the keys a
+    simulated walk reads too (krocktrav.params: not the seed lists)."""
     plan = {k: PLAN[k] for k in keys} | override
     obj = {"plan": plan, **{s: config[s] for s in sections}}
+    if walks:
+        obj |= kparams.simulate(config, probe_map=False)
     return shlex.quote(json.dumps(obj, sort_keys=True))
 
 

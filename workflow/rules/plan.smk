@@ -92,11 +92,7 @@ rule truth_maps:
         runtime=120,
     params:
         cfg=plan_cfg(
-            ["truth", "stride_px", "headings"],
-            "simulation",
-            "robot",
-            "advancement",
-            "patches",
+            ["truth", "stride_px", "headings"], "advancement", "patches", walks=True
         ),
         out_dir=lambda w, output: os.path.dirname(output.info),
     shell:
@@ -134,12 +130,7 @@ rule plan_tune_walks:
         mem_mb=2000,
         runtime=30,
     params:
-        cfg=plan_cfg(
-            TUNE_WALK_KEYS,
-            "simulation",
-            "robot",
-            tune=TUNE_VARIANTS,
-        ),
+        cfg=plan_cfg(TUNE_WALK_KEYS, walks=True, tune=TUNE_VARIANTS),
     shell:
         "krocktrav navigate --tune --config {params.cfg} --map {wildcards.map:q}"
         " --method {wildcards.kind} --heightmap {input.heights:q} --pairs {input.pairs:q}"
@@ -198,7 +189,7 @@ rule navigate:
         mem_mb=2000,
         runtime=30,
     params:
-        cfg=plan_cfg(NAV_KEYS, "simulation", "robot"),
+        cfg=plan_cfg(NAV_KEYS, walks=True),
         maps=lambda w, input: (
             f"--maps {shlex.quote(input.maps)} --maps-info {shlex.quote(input.maps_info)}"
             if "maps" in input.keys()
@@ -315,7 +306,7 @@ rule plan_gif:
     resources:
         mem_mb=1500,
     params:
-        cfg=plan_cfg(NAV_KEYS + ["gif_fps"], "simulation", "robot"),
+        cfg=plan_cfg(NAV_KEYS + ["gif_fps"], walks=True),
         pair=PLAN["figure_pair"],
         maps=lambda w, input: (
             f"--maps {shlex.quote(input.maps)} --maps-info {shlex.quote(input.maps_info)}"
