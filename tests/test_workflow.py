@@ -332,3 +332,37 @@ def test_map_names_that_could_reach_a_shell_are_refused(tmp_path):
         out = res.stdout + res.stderr
         assert res.returncode != 0 and name in out and "must match" in out, out[-2000:]
         assert not (work / "X").exists() and not (work / "tests/maps/X").exists()
+
+
+def test_result_tables_are_written_from_the_study(small_study, tmp_path):
+    """benchmarks/readme_tables.py fills marked tables of a Markdown file from a finished
+    study's results, and leaves the rest of the file as it was."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    doc = tmp_path / "doc.md"
+    doc.write_text(
+        "intro\n<!-- table:maps -->\nstale\n<!-- /table:maps -->\nmiddle\n"
+        "<!-- table:navigation -->\n<!-- /table:navigation -->\nend\n"
+    )
+    res = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks/readme_tables.py"),
+            "--results",
+            str(small_study / "results/small"),
+            str(doc),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    text = doc.read_text()
+    assert "stale" not in text and text.startswith("intro\n") and text.endswith("end\n")
+    summary = pd.read_csv(small_study / "results/small/evaluation/summary.csv")
+    row = summary.iloc[0]
+    assert f"| {row['map']} | {row['runs']} | {row['samples']} |" in text
+    plan = json.loads((small_study / "results/small/plan/summary.json").read_text())
+    assert f"{plan['pairs']} pairs:" in text and "| network | all |" in text
