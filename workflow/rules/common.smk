@@ -304,7 +304,9 @@ LATTICE_KEYS = [
 NAV_KEYS = LATTICE_KEYS + list(TRIAL_KEYS)
 # Tuning walks are open loop and walk every plan: no replan period, no threshold; of
 # plan.tune only the cost variants (a tuning map added walks only that map).
-TUNE_WALK_KEYS = [k for k in NAV_KEYS if k not in ("replan_s", "min_success")]
+TUNE_WALK_KEYS = [
+    k for k in NAV_KEYS if k not in ("replan_s", "switch_margin", "min_success")
+]
 TUNE_VARIANTS = {"failure_m": PLAN["tune"]["failure_m"]}
 
 

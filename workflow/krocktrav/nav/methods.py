@@ -24,4 +24,12 @@ def maps_kind(method: str) -> str | None:
 
 
 # The plan keys a walk reads (nav.walk; the rules pass exactly these).
-TRIAL_KEYS = ("tolerance_m", "time_limit_s", "stuck_s", "stuck_m", "lookahead_m", "replan_s")
+TRIAL_KEYS = (
+    "tolerance_m",
+    "time_limit_s",
+    "stuck_s",
+    "stuck_m",
+    "lookahead_m",
+    "replan_s",
+    "switch_margin",
+)

@@ -249,26 +249,36 @@ KEEP = object()  # replan's answer: go on with the path being followed
 def replanner(planner, plan: dict, paths: list):
     """The `replan` callback of `walk` for a closed-loop method: plan again from the
     robot's pose with `planner` (the search bounded by what the rest of the current plan
-    costs) and compare with the rest of the plan being followed, read on the same maps:
-    switch to the new plan if it is predicted to succeed at least as often, keep the
-    current one if only it is acceptable, give up (None) if neither reaches
-    `planner.min_success`. Appends each decision (`action`, the new path thinned,
+    costs) and compare with the rest of the plan being followed, read on the same maps
+    from the robot's pose: switch to the new plan if it is acceptable and predicted to
+    succeed at least `plan.switch_margin` more often (a new path costs a turn the gait
+    makes on 2 m arcs: ties keep the current one), else keep the current one if it is
+    acceptable, else give up (None): neither reaches `planner.min_success`. Appends
+    each decision (`action`, the new path thinned,
     both predictions) to `paths`. `plan` is the plan record walked first."""
     goal = tuple(plan["goal"][:2])
     state = {"waypoints": np.asarray(plan["waypoints"], float), "cost": plan.get("cost")}
+    lookahead_m, switch_margin = planner.cfg["lookahead_m"], planner.cfg["switch_margin"]
 
     def replan(x: float, y: float, yaw: float, progress_m: float):
         cur = state["waypoints"]
-        rest, rest_len = _rest_of(cur, progress_m)
+        # The rest of the current plan as the robot would walk it from here: pure pursuit
+        # heads for the point a look-ahead further on, so that leg is read on the maps
+        # too (a robot that drifted onto bad ground shows it there).
+        rest, rest_len = _rest_of(cur, progress_m + lookahead_m)
         left = rest_len / max(_length(cur), 1e-9)
         bound = None if state["cost"] is None else state["cost"] * max(left, 0.2)
         res = planner.replan((x, y, yaw), goal, bound)
         new_p = res.predicted_success if res.waypoints else None
-        # At the end of the plan nothing is left to risk on the maps: pursuit goes on to
-        # the goal (a new plan from so near may not exist: the turning radius).
-        keep_p = planner.predict(rest) if len(rest) >= 2 and rest_len > 1e-6 else 1.0
+        if len(rest) >= 1 and rest_len > 1e-6:
+            to = rest[0, :2]
+            leg = [[x, y, math.atan2(to[1] - y, to[0] - x)]]
+            keep_p = planner.predict(np.vstack([leg, rest]))
+        else:  # at the end of the plan: pursuit goes on to the goal (a new plan from so
+            keep_p = 1.0  # near may not exist: the turning radius)
         rec = {"predicted_success": new_p, "current_predicted_success": keep_p, "path": None}
-        if res.status == "path" and new_p >= keep_p:
+        better = new_p is not None and new_p >= max(keep_p + switch_margin, planner.min_success)
+        if res.status == "path" and better:
             state["waypoints"], state["cost"] = np.asarray(res.waypoints, float), res.cost
             rec["action"], rec["path"] = "switch", _thin(state["waypoints"][:, :2])
             paths.append(rec)

@@ -352,6 +352,7 @@ properties:
         oneOf:
           - {const: auto}
           - {type: number, minimum: 0, maximum: 1}
+      switch_margin: {type: number, minimum: 0, maximum: 1, default: 0.05, description: "closed loop: a replan replaces the plan being followed only if predicted to succeed at least this much more often (a new path costs the gait a turn on 2 m arcs: near ties it looped off the map)"}
       replan_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 2.0, description: "closed loop: simulated seconds between replans from the robot's pose (a replan with no acceptable plan ends the walk: gave_up)"}
       infeasible_walks:
         type: integer
