@@ -513,9 +513,9 @@ def run(
     gx, gy = grid_xy(hm, stride_px)
     files = GEOTIFF_FILES if as_geotiff else FILES
     if as_geotiff:
-        # Streamed: each tile goes to the GeoTIFF; only the minimum and mean stay whole.
+        # Streamed: each tile goes to the GeoTIFF; only the minimum (for its unknown
+        # fraction) and a decimated copy (for the pictures) stay whole.
         minimum = np.full((len(gy), len(gx)), np.nan, np.float32)
-        mean = np.full_like(minimum, np.nan)
         q = max(1, -(-max(len(gx), len(gy)) // _PREVIEW_SIDE))
         kept = np.full((n_headings, -(-len(gy) // q), -(-len(gx) // q)), np.nan, np.float32)
         t0, unknown_count = time.perf_counter(), 0
@@ -528,7 +528,6 @@ def run(
                 unknown_count += int(np.isnan(block).sum())
                 h_, w_ = block.shape[1:]
                 minimum[gi : gi + h_, gj : gj + w_] = block.min(axis=0)
-                mean[gi : gi + h_, gj : gj + w_] = block.mean(axis=0)
                 # Tiles start on multiples of q only by chance: pick the kept points.
                 rows = np.arange(-(-gi // q) * q, gi + h_, q)
                 cols = np.arange(-(-gj // q) * q, gj + w_, q)
