@@ -1,4 +1,4 @@
-# Conda environment for the learning rules (mlflow_init, train, select, evaluate, evaluation_summary) (snakemake --sdm conda).
+# Conda environment for the learning rules (mlflow_init, train, select, evaluate, evaluation_summary, travmap, ship_model) (snakemake --sdm conda).
 # It lists only what those rules' commands import (tests/test_envs.py checks it, and that
 # the pins equal pyproject.toml's). The package itself is installed without its
 # dependencies by learning.post-deploy.sh. Untested here: our machines have no conda.
