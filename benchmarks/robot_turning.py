@@ -5,7 +5,7 @@ turn in place: a heading change is an arc. On flat ground the robot walks straig
 `--settle` s, then the target jumps by each angle; we measure the steady yaw rate while the
 error is large (the controller saturated), the radius of the arc (speed / yaw rate), the
 time to come within 5 deg of the new heading and the metres walked meanwhile. The planner's
-turning edges (krocktrav.use.plan) must be no tighter than the radius printed here.
+turning edges (krocktrav.nav.lattice) must be no tighter than the radius printed here.
 
     python benchmarks/robot_turning.py [--gait normal] [--angles 30 60 90 180]
 """

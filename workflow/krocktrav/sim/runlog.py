@@ -1,6 +1,6 @@
 """One MCAP of simulated runs: poses and joints on the topics of `sim.topics`, metadata
 records as JSON. Shared by the simulation campaign (`sim.simulate`) and the plan trials
-(`sim.walk`), so every run of the project is logged the same way (docs/formats.md).
+(`nav.walk`), so every run of the project is logged the same way (docs/formats.md).
 
 Log times are simulated nanoseconds on the job's clock; nothing here reads a wall clock.
 """

@@ -16,6 +16,6 @@ JOINT_SCHEMA = {
 # Why an episode ended (`episodes` metadata record, `end_reason`): its time ran out, the
 # robot came within the edge margin, or it tipped over (a failure: docs/patches.md).
 CAMPAIGN_END_REASONS = ("time", "edge", "flipped")
-# A plan trial's outcome (sim.walk, docs/planning.md) is its episode's end reason.
+# A navigation walk's outcome (nav.walk, docs/planning.md) is its episode's end reason.
 WALK_END_REASONS = ("reached", "stuck", "left_map", "timeout", "gave_up")
 END_REASONS = CAMPAIGN_END_REASONS + WALK_END_REASONS
