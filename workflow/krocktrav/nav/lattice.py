@@ -200,6 +200,18 @@ class PlanResult:
     states: int = 0
 
 
+def path_probability(p: np.ndarray, ds_m: np.ndarray, cost: dict) -> float:
+    """prod p^(ds x windows_per_m) over a path's samples (p clamped at cost.floor): its
+    success probability with the windows taken as independent."""
+    nlog = -np.log(np.clip(p, cost["floor"], 1.0))
+    return float(np.exp(-(ds_m * nlog).sum() * cost["windows_per_m"]))
+
+
+def arc_length(w: np.ndarray) -> np.ndarray:
+    """Cumulative length along a polyline's (x, y) (first column pair), from 0."""
+    return np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1))]
+
+
 def _path_probability(lat: Lattice, ks, iis, jjs, plan_cfg: dict):
     """Samples of a node path: drawn points, and the min and path probability read."""
     maps = lat.maps
@@ -221,9 +233,7 @@ def _path_probability(lat: Lattice, ks, iis, jjs, plan_cfg: dict):
         return pts, float(maps.probs[ks[0], iis[0], jjs[0]]), 1.0
     cc, hh, ds = np.concatenate(cells), np.concatenate(heads), np.concatenate(dss)
     p_s = maps.probs[hh, cc[:, 0], cc[:, 1]].astype(np.float64)
-    nlog = -np.log(np.clip(p_s, plan_cfg["cost"]["floor"], 1.0))
-    path_p = float(np.exp(-(ds * nlog).sum() * plan_cfg["cost"]["windows_per_m"]))
-    return pts, float(p_s.min()), path_p
+    return pts, float(p_s.min()), path_probability(p_s, ds, plan_cfg["cost"])
 
 
 def plan_path(
@@ -314,7 +324,7 @@ def straight_line(start: tuple[float, float, float], goal: tuple[float, float]) 
 def _resample(w: np.ndarray, step_m: float) -> np.ndarray:
     """Waypoints (x, y, yaw) every `step_m` along the path (a straight line has two),
     each taking the yaw of the waypoint its segment starts from."""
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1))]
+    s = arc_length(w)
     if s[-1] <= 0:
         return w[:1]
     t = np.r_[np.arange(0.0, s[-1], step_m), s[-1]]
@@ -367,9 +377,7 @@ class Planner:
         if not np.isfinite(p).all():
             return 0.0  # unknown ground ahead: no plan goes there
         ds = np.r_[np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1), 0.0]
-        nlog = -np.log(np.clip(p, cfg["cost"]["floor"], 1.0))
-        q = float(np.exp(-(ds * nlog).sum() * cfg["cost"]["windows_per_m"]))
-        return float(self.success(q))
+        return float(self.success(path_probability(p, ds, cfg["cost"])))
 
     def plan(self, start, goal) -> PlanResult:
         if self.lattice is None:
@@ -400,11 +408,30 @@ def plan_all(planner: Planner, method: str, queries: list[dict]) -> list[dict]:
     return out
 
 
-def planner_for(cfg: dict, method: str, maps: OrientedMaps | None, tuning: dict | None):
-    """The planner of a method: the plan config with the tuned cost, success model and
-    threshold (plan/tuning.json) where the config leaves them to the data."""
+def read_pairs(path: str) -> dict:
+    """A pairs file (nav.bench.write_pairs), checked."""
+    pairs_file = read_json(path)
+    if "pairs" not in pairs_file:
+        raise DataError(f"{path}: not a pairs file (no 'pairs')")
+    return pairs_file
+
+
+def method_maps(command: str, method: str, npy: str | None, sidecar: str | None):
+    """A method's map kind and its oriented maps (None for the straight line)."""
+    kind = maps_kind(method)
+    if kind is None:
+        return None, None
+    if npy is None or sidecar is None:
+        raise DataError(f"{command}: method '{method}' needs --maps and --maps-info")
+    return kind, oriented_maps.load(npy, sidecar)
+
+
+def planner_for(cfg: dict, kind: str | None, maps: OrientedMaps | None, tuning: dict | None):
+    """The planner of a map kind (None: the straight line): the plan config with the
+    tuned cost, success model and threshold (plan/tuning/<kind>.json) where the config
+    leaves them to the data."""
     pc = dict(cfg["plan"])
-    t = (tuning or {}).get("methods", {}).get(method.removesuffix("_open"))
+    t = (tuning or {}).get("methods", {}).get(kind)
     success, min_success = SuccessModel(), 0.0
     if t is not None:
         pc["cost"] = {**pc["cost"], **t["cost"]}
@@ -433,22 +460,16 @@ def run(
 
     seed = None
     if pairs_path is not None:
-        pairs_file = read_json(pairs_path)
-        if "pairs" not in pairs_file:
-            raise DataError(f"{pairs_path}: not a pairs file (no 'pairs')")
+        pairs_file = read_pairs(pairs_path)
         queries, seed = pairs_file["pairs"], pairs_file.get("seed")
     elif start is not None and goal is not None:
         queries = [{"pair": 0, "start": list(start), "goal": list(goal)}]
     else:
         raise DataError("plan: give --pairs, or --start X Y YAW and --goal X Y")
-    kind, maps = maps_kind(method), None
-    if kind is not None:
-        if maps_npy is None or maps_sidecar is None:
-            raise DataError(f"plan: method '{method}' needs --maps and --maps-info")
-        maps = oriented_maps.load(maps_npy, maps_sidecar)
+    kind, maps = method_maps("plan", method, maps_npy, maps_sidecar)
     tuning = read_json(tuning_path) if tuning_path else None
     t0 = time.perf_counter()
-    planner = planner_for(cfg, kind or "straight", maps, tuning)
+    planner = planner_for(cfg, kind, maps, tuning)
     pairs = plan_all(planner, method, queries)
     result = plan_record(planner, map_name, method, seed, maps_npy, maps, pairs)
     # Time goes to the log, not the file: same config, same bytes.

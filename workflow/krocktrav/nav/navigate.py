@@ -23,10 +23,9 @@ from dataclasses import asdict
 from krocktrav.errors import DataError
 from krocktrav.io import atomic_path, read_json, write_json
 from krocktrav.nav import lattice
-from krocktrav.nav.methods import METHODS, TUNED, maps_kind
+from krocktrav.nav.methods import METHODS, TUNED
 from krocktrav.nav.walk import Simulator, walk_pairs, write_runlog_meta
 from krocktrav.sim.runlog import RunLog
-from krocktrav.use import oriented_maps
 from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)
@@ -54,16 +53,9 @@ def run(
     tune: bool = False,
 ) -> dict:
     """Plan and walk one (map, method); write plans.json, trials.mcap and trials.json."""
-    kind = maps_kind(method)
+    kind, maps = lattice.method_maps("navigate", method, maps_npy, maps_info)
     closed = METHODS[method][1] and not tune
-    pairs_file = read_json(pairs_path)
-    if "pairs" not in pairs_file:
-        raise DataError(f"{pairs_path}: not a pairs file (no 'pairs')")
-    maps = None
-    if kind is not None:
-        if maps_npy is None or maps_info is None:
-            raise DataError(f"navigate: method '{method}' needs --maps and --maps-info")
-        maps = oriented_maps.load(maps_npy, maps_info)
+    pairs_file = lattice.read_pairs(pairs_path)
     tuning = read_json(tuning_path) if tuning_path and not tune else None
     if kind in TUNED and not tune and tuning is None and cfg["plan"]["min_success"] == "auto":
         raise DataError(
@@ -77,10 +69,10 @@ def run(
         for v, cost in enumerate(variants(cfg, tune)):
             vcfg = {**cfg, "plan": {**cfg["plan"], "cost": {**cfg["plan"]["cost"], **cost}}}
             if tune:  # walk everything: the success model and threshold come from these
-                planner = lattice.planner_for(vcfg, kind or "straight", maps, None)
+                planner = lattice.planner_for(vcfg, kind, maps, None)
                 planner.min_success = 0.0
             else:
-                planner = lattice.planner_for(vcfg, kind or "straight", maps, tuning)
+                planner = lattice.planner_for(vcfg, kind, maps, tuning)
             planned = lattice.plan_all(planner, method, pairs_file["pairs"])
             rec = lattice.plan_record(
                 planner, map_name, method, pairs_file.get("seed"), maps_npy, maps, planned

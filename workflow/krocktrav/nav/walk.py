@@ -33,6 +33,7 @@ import numpy as np
 
 from krocktrav.errors import DataError
 from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.nav.lattice import arc_length
 from krocktrav.nav.methods import TRIAL_KEYS
 from krocktrav.sim.runlog import RunLog, code_version
 from krocktrav.world.heightmap import Heightmap
@@ -238,7 +239,7 @@ def load_plans(path: str) -> dict:
 
 def _thin(path: np.ndarray, every_m: float = 0.25) -> list:
     """A path for the record: a point every `every_m` (and the last), 3 decimals."""
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    s = arc_length(path)
     keep = np.unique(np.r_[np.searchsorted(s, np.arange(0.0, s[-1], every_m)), len(s) - 1])
     return np.round(path[keep], 3).tolist()
 
@@ -262,11 +263,12 @@ def replanner(planner, plan: dict, paths: list):
 
     def replan(x: float, y: float, yaw: float, progress_m: float):
         cur = state["waypoints"]
+        s = arc_length(cur)
         # The rest of the current plan as the robot would walk it from here: pure pursuit
         # heads for the point a look-ahead further on, so that leg is read on the maps
         # too (a robot that drifted onto bad ground shows it there).
-        rest, rest_len = _rest_of(cur, progress_m + lookahead_m)
-        left = rest_len / max(_length(cur), 1e-9)
+        rest, rest_len = _rest_of(cur, s, progress_m + lookahead_m)
+        left = rest_len / max(s[-1], 1e-9)
         bound = None if state["cost"] is None else state["cost"] * max(left, 0.2)
         res = planner.replan((x, y, yaw), goal, bound)
         new_p = res.predicted_success if res.waypoints else None
@@ -294,13 +296,9 @@ def replanner(planner, plan: dict, paths: list):
     return replan
 
 
-def _length(w: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1).sum())
-
-
-def _rest_of(w: np.ndarray, progress_m: float) -> tuple[np.ndarray, float]:
-    """The waypoints (x, y, yaw) of a path from `progress_m` along it on, and its length."""
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1))]
+def _rest_of(w: np.ndarray, s: np.ndarray, progress_m: float) -> tuple[np.ndarray, float]:
+    """The waypoints (x, y, yaw) of a path (arc length `s`) from `progress_m` along it on,
+    and its length."""
     progress_m = min(max(progress_m, 0.0), float(s[-1]))
     i = int(min(np.searchsorted(s, progress_m, side="right") - 1, len(w) - 2))
     f = (progress_m - s[i]) / max(s[i + 1] - s[i], 1e-12)
