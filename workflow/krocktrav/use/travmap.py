@@ -431,6 +431,16 @@ GEOTIFF_FILES = {"geotiff": "travmap.tif"} | {k: v for k, v in FILES.items() if 
 _PREVIEW_SIDE = 800
 
 
+def _every(hm: Heightmap, f: int) -> Heightmap:
+    """Every f-th map sample (and its no-data), for the pictures of a big map."""
+    return Heightmap(
+        hm.heights[::f, ::f],
+        hm.resolution * f,
+        hm.origin,
+        nodata=None if hm.nodata is None else hm.nodata[::f, ::f],
+    )
+
+
 def _preview(hm: Heightmap, tm: TravMap) -> tuple[Heightmap, TravMap]:
     """Decimated map and values for the pictures: the kept map samples are the kept grid
     points', so the pictures line up."""
@@ -438,13 +448,7 @@ def _preview(hm: Heightmap, tm: TravMap) -> tuple[Heightmap, TravMap]:
     q = max(1, -(-max(ny, nx) // _PREVIEW_SIDE))
     if q == 1:
         return hm, tm
-    f = q * tm.stride_px
-    small = Heightmap(
-        hm.heights[::f, ::f],
-        hm.resolution * f,
-        hm.origin,
-        nodata=None if hm.nodata is None else hm.nodata[::f, ::f],
-    )
+    small = _every(hm, q * tm.stride_px)
     sub = TravMap(
         np.ascontiguousarray(tm.probability[:, ::q, ::q]),
         tm.headings_rad,
@@ -535,12 +539,7 @@ def run(
                 ]
         # The pictures: every q-th grid point, on the map samples under them.
         f = q * stride_px
-        pic_hm = Heightmap(
-            hm.heights[::f, ::f],
-            hm.resolution * f,
-            hm.origin,
-            nodata=None if hm.nodata is None else hm.nodata[::f, ::f],
-        )
+        pic_hm = _every(hm, f)
         tm = pic_tm = TravMap(
             kept,
             last.headings_rad,
