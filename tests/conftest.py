@@ -42,6 +42,19 @@ PROJECT_FILES = [
 ]
 
 
+def small_config_with(path: str, value) -> dict:
+    """The small config (tests/configs/small.yaml) with one dotted key set to `value`."""
+    import yaml
+
+    cfg = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())
+    *parents, last = path.split(".")
+    node = cfg
+    for p in parents:
+        node = node.setdefault(p, {})
+    node[last] = value
+    return cfg
+
+
 def copy_project(dest: Path) -> Path:
     """The workflow's files (not results/ or .snakemake/) copied under `dest`."""
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", ".snakemake", "results")

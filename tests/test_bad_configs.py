@@ -9,26 +9,16 @@ comes at parse time, before any job and before results/ exists.
 
 from __future__ import annotations
 
-import copy
-
 import pytest
 import yaml
 
-from conftest import ROOT, copy_project, snakemake
+from conftest import ROOT, copy_project, small_config_with, snakemake
 from krocktrav.config import ConfigError, validate
 
-SMALL = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())
 NAN, INF = float("nan"), float("inf")
 
 
-def broken(path: str, value) -> dict:
-    cfg = copy.deepcopy(SMALL)
-    *parents, last = path.split(".")
-    node = cfg
-    for p in parents:
-        node = node.setdefault(p, {})
-    node[last] = value
-    return cfg
+broken = small_config_with  # the small config with one key changed
 
 
 def sweep(**grid) -> list[dict]:

@@ -7,20 +7,13 @@ import copy
 import pytest
 import yaml
 
-from conftest import ROOT, copy_project, snakemake
+from conftest import ROOT, copy_project, small_config_with, snakemake
 from krocktrav.config import ConfigError, load, sweep_points, validate
 
 SMALL = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())
 
 
-def broken(path: str, value):
-    cfg = copy.deepcopy(SMALL)
-    *parents, last = path.split(".")
-    node = cfg
-    for p in parents:
-        node = node.setdefault(p, {})
-    node[last] = value
-    return cfg
+broken = small_config_with  # the small config with one key changed
 
 
 @pytest.mark.parametrize(
