@@ -55,6 +55,37 @@ def small_config_with(path: str, value) -> dict:
     return cfg
 
 
+@pytest.fixture
+def installed_wheel(tmp_path: Path) -> Path:
+    """Build the package's wheel and install it (no editable link) into a fresh venv
+    under `tmp_path` that borrows only this environment's third-party packages (a plain
+    path entry after the venv's own site-packages: the editable checkout's finder is not
+    loaded). Returns the venv's python."""
+    import venv
+
+    dist = tmp_path / "dist"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation"]
+        + ["-w", str(dist), str(ROOT)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    (wheel,) = dist.glob("krocktrav-*.whl")
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, with_pip=True)
+    py = env_dir / "bin" / "python"
+    subprocess.run(
+        [py, "-m", "pip", "install", "--no-deps", "--no-index", str(wheel)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    site = next(p for p in sys.path if p.endswith("site-packages"))
+    (next((env_dir / "lib").glob("python*/site-packages")) / "borrowed.pth").write_text(site)
+    return py
+
+
 def copy_project(dest: Path) -> Path:
     """The workflow's files (not results/ or .snakemake/) copied under `dest`."""
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", ".snakemake", "results")
@@ -112,6 +143,8 @@ def _group(item: pytest.Item) -> str | None:
         return "small_study"
     if item.path.name == "test_slurm.py":
         return "slurm"
+    if "installed_wheel" in getattr(item, "fixturenames", ()):
+        return "wheel"  # pip wheel writes build/ in the checkout: one build at a time
     return None
 
 
@@ -119,4 +152,4 @@ def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
     for item in items:
         if group := _group(item):
             item.add_marker(pytest.mark.xdist_group(group))
-    items.sort(key=lambda i: _FIRST.index(g) if (g := _group(i)) else len(_FIRST))
+    items.sort(key=lambda i: _FIRST.index(g) if (g := _group(i)) in _FIRST else len(_FIRST))

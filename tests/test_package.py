@@ -7,7 +7,6 @@ import json
 import re
 import subprocess
 import sys
-import venv
 from pathlib import Path
 
 import pytest
@@ -79,40 +78,10 @@ def test_closure_follows_a_new_import(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_wheel_holds_schema_and_robot(tmp_path):
+def test_wheel_holds_schema_and_robot(tmp_path, installed_wheel):
     """Build the wheel, install it (no editable link) into a clean venv that borrows only
     the third-party packages, then validate a config and load the robot from it."""
-    dist = tmp_path / "dist"
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "wheel",
-            "--no-deps",
-            "--no-build-isolation",
-            "-w",
-            str(dist),
-            str(ROOT),
-        ],
-        check=True,
-        capture_output=True,
-        timeout=300,
-    )
-    (wheel,) = dist.glob("krocktrav-*.whl")
-    env_dir = tmp_path / "venv"
-    venv.create(env_dir, with_pip=True)
-    py = env_dir / "bin" / "python"
-    subprocess.run(
-        [py, "-m", "pip", "install", "--no-deps", "--no-index", str(wheel)],
-        check=True,
-        capture_output=True,
-        timeout=300,
-    )
-    # Third-party packages from this environment, appended after the venv's own
-    # site-packages (a plain path entry: the editable checkout's finder is not loaded).
-    site = next(p for p in sys.path if p.endswith("site-packages"))
-    (next((env_dir / "lib").glob("python*/site-packages")) / "borrowed.pth").write_text(site)
+    py = installed_wheel
     work = tmp_path / "elsewhere"
     work.mkdir()
     probe = """

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import venv
 
 import numpy as np
 import pytest
@@ -85,30 +84,11 @@ def test_card_is_built_from_the_study_files(small_study, tmp_path):
 
 
 @pytest.mark.slow
-def test_installed_wheel_maps_a_geotiff_with_the_shipped_model(tmp_path):
+def test_installed_wheel_maps_a_geotiff_with_the_shipped_model(tmp_path, installed_wheel):
     """Build the wheel, install it (no editable link) into a fresh venv that borrows only
     the third-party packages, then in a folder with no repository: the shipped model
     loads from the installed package and `krocktrav travmap dem.tif` writes a GeoTIFF."""
-    dist = tmp_path / "dist"
-    subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation"]
-        + ["-w", str(dist), str(ROOT)],
-        check=True,
-        capture_output=True,
-        timeout=300,
-    )
-    (wheel,) = dist.glob("krocktrav-*.whl")
-    env_dir = tmp_path / "venv"
-    venv.create(env_dir, with_pip=True)
-    py = env_dir / "bin" / "python"
-    subprocess.run(
-        [py, "-m", "pip", "install", "--no-deps", "--no-index", str(wheel)],
-        check=True,
-        capture_output=True,
-        timeout=300,
-    )
-    site = next(p for p in sys.path if p.endswith("site-packages"))
-    (next((env_dir / "lib").glob("python*/site-packages")) / "borrowed.pth").write_text(site)
+    py = installed_wheel
     work = tmp_path / "elsewhere"
     work.mkdir()
     import rasterio
@@ -139,7 +119,7 @@ print(models.load("cpu").name, models.card()["test"]["auc_mean"])
     out = subprocess.run([py, "-c", probe], cwd=work, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.startswith("onepass ")
-    cli = env_dir / "bin" / "krocktrav"
+    cli = py.parent / "krocktrav"
     r = subprocess.run(
         [cli, "travmap", "my_dem.tif", "--headings", "8"],
         cwd=work,
