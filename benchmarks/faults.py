@@ -15,7 +15,10 @@ runs, no metric logged twice) and the evaluation summary is compared with an
 uninterrupted run's.
 
     .venv/bin/python benchmarks/faults.py [--trials 10] [--kills 2] [--seed 0]
-        [--mode stage|time] [--stages train,evaluate]
+        [--mode stage|time] [--stages train,evaluate] [--readme README.md]
+
+With --readme, the table of the run goes between `<!-- table:faults -->` and
+`<!-- /table:faults -->` in that file (nothing else changes).
 
 `--trials 10 --kills 3`: 30 kills, one in each of the small study's 30 rules (about
 10 x 8 minutes on 2 cores); `--trials 10 --kills 2`: 20 kills in 20 of them.
@@ -40,6 +43,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from readme_tables import put  # noqa: E402
 
 from conftest import copy_project  # noqa: E402
 
@@ -205,6 +211,7 @@ def main() -> None:
         help="stage: kill inside a job of each stage in turn; time: at a random moment",
     )
     ap.add_argument("--stages", help="comma-separated rules to kill in (default: all)")
+    ap.add_argument("--readme", help="Markdown file whose faults table to rewrite")
     a = ap.parse_args()
     if a.trials < 1 or a.kills < 0:
         ap.error("--trials must be >= 1 and --kills >= 0")
@@ -281,6 +288,37 @@ def main() -> None:
     missed = [st for st in stages if not hits[st]] if a.mode == "stage" else []
     print(f"kills by stage: {dict(hits)}; stages not hit: {missed or 'none'}")
     print(f"(work folders under {tmp})")
+    if a.readme:
+        cmd = " ".join(["benchmarks/faults.py", *sys.argv[1:]])
+        text, _ = put(Path(a.readme).read_text(), {"faults": table(rows, hits, stages, cmd)})
+        Path(a.readme).write_text(text)
+
+
+def table(rows: list[dict], hits: Counter, stages: list[str], cmd: str) -> str:
+    """The run as Markdown: one row per trial, then the totals and the rules hit."""
+    out = [
+        f"`{cmd}` on {time.strftime('%Y-%m-%d')}: each trial kills (`kill -9` of the whole "
+        "process group) the small study inside a job of the rules listed, unlocks and "
+        "restarts it until it finishes, then reads every output back.",
+        "",
+        "| trial | killed in | recovered | corrupt outputs | stale .part | runs RUNNING "
+        "| duplicate runs | metrics twice | summary equal |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    keys = ["corrupt_outputs", "stale_parts", "running", "duplicate_runs", "metrics_twice"]
+    for r in rows:
+        cells = [str(r["trial"]), ", ".join(r["killed_in"]) or "-", str(r["recovered"])]
+        cells += [str(r.get(k, "-")) for k in keys] + [str(r["summary_equal"])]
+        out.append("| " + " | ".join(cells) + " |")
+    tot = [str(sum(r.get(k, 0) for r in rows)) for k in keys]
+    kills = sum(r["kills"] for r in rows)
+    out.append(
+        f"| all: {kills} kills | {len([s for s in stages if hits[s]])} of {len(stages)} "
+        f"rules | {sum(r['recovered'] for r in rows)} of {len(rows)} | "
+        + " | ".join(tot)
+        + f" | {sum(r['summary_equal'] for r in rows)} of {len(rows)} |"
+    )
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

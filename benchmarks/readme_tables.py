@@ -121,16 +121,26 @@ TABLES = {
 }
 
 
-def fill(text: str, results: Path) -> tuple[str, list[str]]:
+MARKED = re.compile(r"<!-- table:(\w+) -->.*?<!-- /table:\1 -->", re.S)
+
+
+def put(text: str, tables: dict[str, str]) -> tuple[str, list[str]]:
+    """Replace what is between each named table's markers; leave other tables alone."""
     done = []
 
     def sub(m: re.Match) -> str:
         name = m.group(1)
+        if name not in tables:
+            return m.group(0)
         done.append(name)
-        return f"<!-- table:{name} -->\n{TABLES[name](results)}\n<!-- /table:{name} -->"
+        return f"<!-- table:{name} -->\n{tables[name]}\n<!-- /table:{name} -->"
 
-    pat = re.compile(r"<!-- table:(\w+) -->.*?<!-- /table:\1 -->", re.S)
-    return pat.sub(sub, text), done
+    return MARKED.sub(sub, text), done
+
+
+def fill(text: str, results: Path) -> tuple[str, list[str]]:
+    names = {m.group(1) for m in MARKED.finditer(text)} & TABLES.keys()
+    return put(text, {name: TABLES[name](results) for name in names})
 
 
 def main() -> None:
