@@ -136,3 +136,69 @@ def test_mlflow_ui_shows_study_sweep_and_test_metrics(small_study, ui, tmp_path)
     if os.environ.get("KROCK_UPDATE_SCREENSHOTS"):
         shutil.copy(tmp_path / "runs.png", SCREENSHOT)
         shutil.copy(tmp_path / "evaluation.png", SCREENSHOT.with_name("mlflow_evaluation.png"))
+
+
+def _sidebar_is_genai(page) -> bool:
+    """MLflow's GenAI sidebar lists Judges and Sessions; its model-training one does not."""
+    body = page.inner_text("body")
+    return "Judges" in body and "Sessions" in body
+
+
+def test_mlflow_ui_model_page_and_model_training_view(small_study, ui):
+    """The selected model's page: named after its point, the kept epoch's scores, in the
+    model-training view; and the view as README.md describes it (MLflow 3.18's own
+    behaviour, mlflow/mlflow#24498): a link's `workflowType` holds for that page only,
+    the sidebar's "Model training" switch holds while one browses."""
+    chromium = _chromium()
+    if chromium is None:
+        pytest.skip("no Chromium on this machine (Debian: apt-get install chromium; .ci/run does)")
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    import mlflow
+
+    res = small_study / "results/small"
+    study = json.loads((res / "mlflow/study.json").read_text())
+    selected = json.loads((res / "models/selected.json").read_text())
+    mlflow.set_tracking_uri(f"sqlite:///{res / 'mlflow.db'}")
+    point = selected["point"]
+    model = mlflow.get_logged_model(selected["model_id"])
+    assert model.name == f"{point}-{selected['configuration']['model']}"
+    kept = mlflow.get_run(model.source_run_id).data.metrics
+    # The kept epoch is not the first (otherwise the check below could not tell them apart).
+    first = mlflow.MlflowClient().get_metric_history(model.source_run_id, "val_auc")[0].value
+    exp = f"{ui}/#/experiments/{study['experiment_id']}"
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+        page = browser.new_page(viewport={"width": 1500, "height": 900})
+        page.goto(f"{exp}/models/{model.model_id}?workflowType=machine_learning")
+        page.get_by_text(model.name, exact=True).first.wait_for(timeout=60000)
+        page.get_by_text("best_val_auc", exact=True).first.wait_for(timeout=30000)
+        body = page.inner_text("body")
+        assert not _sidebar_is_genai(page), body[:2000]
+        assert f"val_auc\n-\n{point} " in body, body[:3000]  # the model's own run
+        shown = body.split("\nval_auc\n", 1)[1].split("\n")[2]
+        assert float(shown) == pytest.approx(kept["best_val_auc"], abs=1e-12), (shown, kept)
+        if first != kept["best_val_auc"]:
+            assert float(shown) != pytest.approx(first, abs=1e-12)
+        browser.close()
+
+        # A link's workflowType: the runs table opens in the model-training view, but a
+        # click on a run drops the parameter and the sidebar is GenAI's again.
+        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+        page = browser.new_page(viewport={"width": 1500, "height": 900})
+        page.goto(f"{exp}/runs?workflowType=machine_learning")
+        page.get_by_text("study", exact=True).first.wait_for(timeout=60000)
+        assert not _sidebar_is_genai(page)
+        page.locator("[role=row]", has_text="study").first.locator("a").first.click()
+        page.wait_for_url("**/runs/*", timeout=30000)
+        page.get_by_text("Overview").first.wait_for(timeout=30000)
+        assert _sidebar_is_genai(page), "MLflow keeps the view now: update README.md"
+        # The sidebar's switch: the view holds across the click.
+        page.goto(f"{exp}/runs")
+        page.get_by_text("study", exact=True).first.wait_for(timeout=60000)
+        page.get_by_text("Model training", exact=True).first.click()
+        page.wait_for_url("**workflowType=machine_learning**", timeout=30000)
+        page.locator("[role=row]", has_text="study").first.locator("a").first.click()
+        page.wait_for_url("**/runs/*", timeout=30000)
+        page.get_by_text("Overview").first.wait_for(timeout=30000)
+        assert not _sidebar_is_genai(page)
+        browser.close()
