@@ -137,9 +137,10 @@ def _read_back(results: Path) -> list[str]:
     import pandas as pd
     from PIL import Image
 
-    from krocktrav.data.poses import read_mcap
+    from krocktrav.data.poses import LogError, read_mcap
     from krocktrav.io import read_json, read_npy, read_parquet
     from krocktrav.learn import predictor
+    from krocktrav.nav.figures import _episodes
 
     bad = []
     for f in sorted(results.rglob("*")):
@@ -147,7 +148,13 @@ def _read_back(results: Path) -> list[str]:
             continue
         try:
             if f.suffix == ".mcap":
-                read_mcap(f)
+                try:
+                    read_mcap(f)
+                except LogError as e:
+                    # A navigation job whose every pair was refused walks nothing: its
+                    # MCAP has all its metadata records, "episodes" empty, and no poses.
+                    if "holds no" not in str(e) or _episodes(f):
+                        raise
             elif f.suffix == ".parquet":
                 read_parquet(f)
             elif f.suffix == ".npy":
