@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 
 import yaml
@@ -33,12 +34,30 @@ def test_env_pins_equal_pyproject_pins():
         assert "python=3.11" in deps
 
 
+RULE = re.compile(r"^(?:rule|localrule|checkpoint) (\w+):", re.M)
+CONDA = re.compile(r"^    conda:\n\s+\"([^\"]+)\"", re.M)
+
+
+def _rule_blocks(text: str) -> dict[str, str]:
+    """Each rule's name and its text, up to the next rule."""
+    starts = list(RULE.finditer(text))
+    ends = [m.start() for m in starts[1:]] + [len(text)] * bool(starts)
+    return {m.group(1): text[m.start() : end] for m, end in zip(starts, ends, strict=True)}
+
+
 def test_every_rule_has_a_conda_env_that_exists():
-    for smk in (ROOT / "workflow/rules").glob("*.smk"):
-        text = smk.read_text()
-        for line in text.splitlines():
-            if line.strip().startswith('"../../envs/'):
-                assert (smk.parent / line.strip().strip('"')).resolve().exists(), line
+    """Every rule that runs a command names a conda env, and that file exists."""
+    checked = 0
+    for smk in sorted((ROOT / "workflow/rules").glob("*.smk")):
+        for name, block in _rule_blocks(smk.read_text()).items():
+            if "    shell:" not in block:
+                continue
+            envs = CONDA.findall(block)
+            assert len(envs) == 1, f"{smk.name}: rule {name} names {len(envs)} conda envs"
+            assert (smk.parent / envs[0]).resolve().is_file(), f"{smk.name}: {name}: {envs[0]}"
+            checked += 1
+    # The rules of the study (every one runs a command): a parse that found none fails.
+    assert checked >= 30, checked
 
 
 # The module a distribution provides, where its import name differs from its pip name.

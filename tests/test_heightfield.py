@@ -21,6 +21,21 @@ def client():
     c.disconnect()
 
 
+def ray_heights(client, x, y, z_top: float, z_bottom: float) -> np.ndarray:
+    """World z where vertical rays at (x, y) first hit anything (NaN where they miss): how
+    these tests see what the simulator sees (the pipeline itself never casts rays)."""
+    x, y = np.ravel(x), np.ravel(y)
+    out = np.full(x.shape, np.nan)
+    batch = 16384  # rayTestBatch takes at most this many rays per call
+    for s in range(0, x.size, batch):
+        xs, ys = x[s : s + batch], y[s : s + batch]
+        frm = np.stack([xs, ys, np.full_like(xs, z_top)], 1).tolist()
+        to = np.stack([xs, ys, np.full_like(xs, z_bottom)], 1).tolist()
+        hits = client.rayTestBatch(frm, to)
+        out[s : s + batch] = [hit[3][2] if hit[0] >= 0 else np.nan for hit in hits]
+    return out
+
+
 def ray_errors(client, hm: Heightmap, n: int = 3000, seed: int = 0) -> tuple[float, float]:
     """Max |ray z - expected| at random sample nodes and at random points between them.
 
@@ -31,14 +46,14 @@ def ray_errors(client, hm: Heightmap, n: int = 3000, seed: int = 0) -> tuple[flo
     h = hm.heights
     top, bottom = float(h.max()) + 1, float(h.min()) - 1
     i, j = rng.integers(1, nx - 1, n), rng.integers(1, ny - 1, n)
-    z = hf.ray_heights(
+    z = ray_heights(
         client, hm.origin[0] + i * hm.resolution, hm.origin[1] + j * hm.resolution, top, bottom
     )
     assert not np.isnan(z).any(), f"{np.isnan(z).sum()} rays at nodes missed"
     node_err = float(np.abs(z - h[j, i]).max())
     c, r = rng.uniform(0.01, nx - 1.01, n), rng.uniform(0.01, ny - 1.01, n)
     x, y = hm.origin[0] + c * hm.resolution, hm.origin[1] + r * hm.resolution
-    z = hf.ray_heights(client, x, y, top, bottom)
+    z = ray_heights(client, x, y, top, bottom)
     assert not np.isnan(z).any(), f"{np.isnan(z).sum()} rays between nodes missed"
     return node_err, float(np.abs(z - hf.surface_height(hm, x, y)).max())
 
@@ -77,7 +92,7 @@ def test_bullet_triangulation_is_not_bilinear(client):
     # In the cells whose diagonal does not touch the spike the surface stays at 0 m;
     # bilinear interpolation gives 0.45^2 = 0.2025 m there.
     x, y = np.array([0.45, 1.55]), np.array([0.45, 1.55])
-    z = hf.ray_heights(client, x, y, 2, -1)
+    z = ray_heights(client, x, y, 2, -1)
     assert np.allclose(z, hf.surface_height(hm, x, y), atol=1e-6)
     assert np.allclose(z, 0.0, atol=1e-6) and np.allclose(hm.height_at(x, y), 0.2025)
 
@@ -115,7 +130,7 @@ def test_tiled_small_map_matches_including_seams(client):
     jj, ii = np.meshgrid(np.arange(1, 60), np.array(seams_c), indexing="ij")
     jr, ir = np.meshgrid(np.array(seams_r), np.arange(1, 46), indexing="ij")
     j, i = np.concatenate([jj.ravel(), jr.ravel()]), np.concatenate([ii.ravel(), ir.ravel()])
-    z = hf.ray_heights(client, 0.5 + i * 0.03, 0.5 + j * 0.03, 2, -2)
+    z = ray_heights(client, 0.5 + i * 0.03, 0.5 + j * 0.03, 2, -2)
     assert np.abs(z - h[j, i]).max() <= TOL_M
 
 

@@ -207,6 +207,14 @@ def test_bootstrap_over_runs_is_wider_than_over_samples_when_runs_are_alike_insi
     lo_s, hi_s = metrics.bootstrap_interval(y, s, np.arange(len(runs)), seed=1)
     assert (hi - lo) > 1.5 * (hi_s - lo_s)
     assert np.isnan(metrics.bootstrap_interval(y, s, np.zeros(len(runs)))[0])
+    # The evaluation stage's intervals are this bootstrap (one implementation, tested here).
+    from krocktrav.learn import evaluate, predictor
+
+    logits = s - 0.5
+    m, reps, probs = evaluate.score(y, logits, 1.3, runs, 1000, 0.5)
+    assert (m["auc_lo"], m["auc_hi"]) == metrics.bootstrap_interval(y, probs, runs, seed=0)
+    np.testing.assert_array_equal(probs, predictor.sigmoid(logits / 1.3))
+    assert len(reps["auc"]) == 1000 and m["auc_lo"] < m["auc"] < m["auc_hi"]
 
 
 def _patch_dir(root, name, x, y, runs_of=16):

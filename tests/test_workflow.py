@@ -258,10 +258,17 @@ def test_interrupted_job_leaves_no_complete_looking_file(small_study, tmp_path):
         ],
         cwd=small_study,
     )
-    time.sleep(4)
+    # Kill it only once it is writing: its temporary is there and it is still running.
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".job.mcap.*.part")):
+        assert proc.poll() is None, f"the job ended by itself (exit {proc.returncode})"
+        assert time.monotonic() < deadline, "the job wrote no temporary in 120 s"
+        time.sleep(0.1)
+    time.sleep(1.0)  # some episodes into the file
     proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    assert proc.wait() == -signal.SIGKILL, "the job finished before the kill"
     assert not out.exists()
+    assert [f.name for f in tmp_path.iterdir()] == [f.name for f in tmp_path.glob("*.part")]
 
 
 def test_killed_campaign_finishes_with_rerun_incomplete(tmp_path):

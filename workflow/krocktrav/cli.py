@@ -147,19 +147,19 @@ def _evaluate(a):
     from krocktrav.learn import evaluate
 
     evaluate.run(
-        a.threads,
-        a.device,
-        a.selected,
-        a.models,
-        a.test,
-        a.patches,
-        a.study,
-        a.bootstrap,
-        a.threshold,
-        a.out,
-        a.predictions,
-        a.bootstrap_out,
-        a.figure,
+        threads=a.threads,
+        device=a.device,
+        selected_json=a.selected,
+        model_files=a.models,
+        test_parquet=a.test,
+        patch_dir=a.patches,
+        study_json=a.study,
+        n_boot=a.bootstrap,
+        threshold=a.threshold,
+        out_json=a.out,
+        out_predictions=a.predictions,
+        out_bootstrap=a.bootstrap_out,
+        out_figure=a.figure,
     )
 
 

@@ -42,10 +42,8 @@ def score(
         ("auc", metrics.weighted_auc),
         ("average_precision", metrics.weighted_average_precision),
     ):
-        reps[key] = _replicates(labels, probs, runs, stat, n_boot)
-        finite = reps[key][np.isfinite(reps[key])]
-        lo, hi = np.quantile(finite, [0.025, 0.975]) if len(finite) else (np.nan, np.nan)
-        m[f"{key}_lo"], m[f"{key}_hi"] = float(lo), float(hi)
+        reps[key] = metrics.bootstrap_replicates(labels, probs, runs, stat, n_boot)
+        m[f"{key}_lo"], m[f"{key}_hi"] = metrics.percentile_interval(reps[key])
     m["ece_before"] = calibrate.ece(raw, labels)
     m["ece"] = calibrate.ece(probs, labels)
     m["temperature"] = float(temperature)
@@ -53,21 +51,8 @@ def score(
     return m, reps, probs
 
 
-def _replicates(labels, scores, runs, stat, n_boot: int, seed: int = 0) -> np.ndarray:
-    """`stat` on `n_boot` resamples of whole runs (the same resamples for every model)."""
-    _, run_idx = np.unique(runs, return_inverse=True)
-    n_runs = int(run_idx.max()) + 1 if len(run_idx) else 0
-    if n_runs < 2:
-        return np.full(n_boot, np.nan)
-    rng = np.random.default_rng(seed)
-    counts = rng.multinomial(n_runs, np.full(n_runs, 1.0 / n_runs), size=n_boot)
-    out = np.empty(n_boot)
-    for b in range(0, n_boot, 100):  # bounded memory: 100 weightings of n samples at a time
-        out[b : b + 100] = stat(labels, scores, counts[b : b + 100][:, run_idx])
-    return out
-
-
 def run(
+    *,
     threads: int,
     device: str,
     selected_json: str,

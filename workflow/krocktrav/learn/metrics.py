@@ -113,6 +113,43 @@ def weighted_average_precision(
         return np.where(total > 0, (pos * precision).sum(axis=1) / total, np.nan)
 
 
+def bootstrap_replicates(
+    labels: np.ndarray,
+    scores: np.ndarray,
+    runs: np.ndarray,
+    stat: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = weighted_auc,
+    n_boot: int = 1000,
+    seed: int = 0,
+) -> np.ndarray:
+    """`stat` on `n_boot` bootstrap resamples of whole runs; all NaN under two runs.
+
+    `runs` labels each sample with its run (any hashable values); `stat(labels, scores,
+    weights (b, n))` returns b values, weights being how often each sample's run was drawn.
+    The same seed gives the same resamples for every model scored on the same samples.
+    """
+    _, run_idx = np.unique(np.asarray(runs), return_inverse=True)
+    n_runs = int(run_idx.max()) + 1 if len(run_idx) else 0
+    if n_runs < 2:
+        return np.full(n_boot, np.nan)
+    rng = np.random.default_rng(seed)
+    counts = rng.multinomial(n_runs, np.full(n_runs, 1.0 / n_runs), size=n_boot)
+    out = np.empty(n_boot)
+    for b in range(0, n_boot, 100):  # bounded memory: 100 weightings of n samples at a time
+        out[b : b + 100] = stat(labels, scores, counts[b : b + 100][:, run_idx])
+    return out
+
+
+def percentile_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float]:
+    """The central `level` percentile interval of the finite values (NaN if none)."""
+    values = np.asarray(values, np.float64)
+    finite = values[np.isfinite(values)]
+    if len(finite) == 0:
+        return float("nan"), float("nan")
+    a = round((1 - level) / 2, 12)  # 0.025, not 0.025000000000000022
+    lo, hi = np.quantile(finite, [a, 1 - a])
+    return float(lo), float(hi)
+
+
 def bootstrap_interval(
     labels: np.ndarray,
     scores: np.ndarray,
@@ -122,24 +159,9 @@ def bootstrap_interval(
     level: float = 0.95,
     seed: int = 0,
 ) -> tuple[float, float]:
-    """Percentile interval of `stat` over a bootstrap of whole runs.
-
-    `runs` labels each sample with its run (any hashable values); `stat(labels, scores,
-    weights (b, n))` returns b values, weights being how often each sample's run was drawn.
-    """
-    _, run_idx = np.unique(np.asarray(runs), return_inverse=True)
-    n_runs = int(run_idx.max()) + 1 if len(run_idx) else 0
-    if n_runs < 2:
-        return float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
-    counts = rng.multinomial(n_runs, np.full(n_runs, 1.0 / n_runs), size=n_boot)
-    values = np.asarray(stat(labels, scores, counts[:, run_idx]), np.float64)
-    values = values[np.isfinite(values)]
-    if len(values) == 0:
-        return float("nan"), float("nan")
-    a = (1 - level) / 2
-    lo, hi = np.quantile(values, [a, 1 - a])
-    return float(lo), float(hi)
+    """Percentile interval of `stat` over a bootstrap of whole runs (bootstrap_replicates)."""
+    values = bootstrap_replicates(labels, scores, runs, stat, n_boot, seed)
+    return percentile_interval(values, level)
 
 
 def run_ids(samples) -> np.ndarray:

@@ -139,17 +139,3 @@ def surface_height(hm: Heightmap, x, y) -> np.ndarray:
     lower = h00 + fx * (h10 - h00) + fy * (h01 - h00)
     upper = h11 + (1 - fx) * (h01 - h11) + (1 - fy) * (h10 - h11)
     return np.where(fx + fy <= 1, lower, upper)
-
-
-def ray_heights(client, x, y, z_top: float, z_bottom: float) -> np.ndarray:
-    """World z where vertical rays at (x, y) first hit anything (NaN where they miss)."""
-    x, y = np.ravel(x), np.ravel(y)
-    out = np.full(x.shape, np.nan)
-    batch = 16384  # rayTestBatch takes at most this many rays per call
-    for s in range(0, x.size, batch):
-        xs, ys = x[s : s + batch], y[s : s + batch]
-        frm = np.stack([xs, ys, np.full_like(xs, z_top)], 1).tolist()
-        to = np.stack([xs, ys, np.full_like(xs, z_bottom)], 1).tolist()
-        hits = client.rayTestBatch(frm, to)
-        out[s : s + batch] = [hit[3][2] if hit[0] >= 0 else np.nan for hit in hits]
-    return out
