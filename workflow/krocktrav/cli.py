@@ -179,15 +179,15 @@ def _travmap(a):
     out_dir = a.out_dir or travmap.default_out_dir(path)
     info = travmap.run(
         path,
-        a.model,
-        out_dir,
-        a.headings,
-        a.stride_px,
-        a.geometry,
-        a.run_info,
-        a.method,
-        a.threads,
-        a.tile_px,
+        model_path=a.model,
+        out_dir=out_dir,
+        n_headings=a.headings,
+        stride_px=a.stride_px,
+        geometry_json=a.geometry,
+        run_info_json=a.run_info,
+        method=a.method,
+        threads=a.threads,
+        tile_px=a.tile_px,
     )
     out = os.path.join(out_dir, info["files"].get("geotiff") or info["files"]["min"])
     print(f"{info['map']}: {info['method']} map in {info['seconds']:.1f} s -> {out}")
@@ -496,8 +496,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--heightmap", help="terrain/<map>.npy (with its .json) or a GeoTIFF DEM")
     s.add_argument("--model", help="a model file (model.pt); default: the shipped one-pass net")
     s.add_argument("--out-dir", help="folder for the maps and pictures (default <name>_travmap)")
-    s.add_argument("--headings", type=int, default=32, help="number of headings (default 32)")
-    s.add_argument("--stride-px", type=int, default=5, help="grid step in map samples (5)")
+    s.add_argument("--headings", type=int, help="number of headings (default: the config's)")
+    s.add_argument("--stride-px", type=int, help="grid step in map samples (the config's)")
     s.add_argument("--geometry", help="patch geometry.json the model must agree with")
     s.add_argument("--run-info", help="selected.json or metrics.json: the model's run id")
     s.add_argument("--method", choices=["auto", "one-pass", "patches"], default="auto")

@@ -18,11 +18,21 @@ from krocktrav.errors import ConfigError
 # Package data: found the same way in an editable install and in a built wheel.
 SCHEMA = resources.files("krocktrav") / "schemas" / "config.schema.yaml"
 
-__all__ = ["ConfigError", "load", "validate", "sweep_points", "typed_overrides"]
+__all__ = ["ConfigError", "default", "load", "validate", "sweep_points", "typed_overrides"]
 
 
 def _schema() -> dict:
     return yaml.safe_load(SCHEMA.read_text())
+
+
+def default(*keys: str) -> Any:
+    """The schema's default of one key, e.g. default("travmap", "headings"): commands and
+    functions that take a config value on their own read its default here, so it is
+    written in the schema only."""
+    node = _schema()
+    for k in keys:
+        node = node["properties"][k]
+    return node["default"]
 
 
 def _fill_defaults(instance: Any, schema: dict) -> None:

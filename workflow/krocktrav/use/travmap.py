@@ -471,8 +471,8 @@ def run(
     heightmap_path: str,
     model_path: str | None,
     out_dir: str | None,
-    n_headings: int = 32,
-    stride_px: int = 5,
+    n_headings: int | None = None,
+    stride_px: int | None = None,
     geometry_json: str | None = None,
     run_info_json: str | None = None,
     method: str = "auto",
@@ -488,14 +488,18 @@ def run(
     patches/<map>/geometry.json or dataset/geometry.json) is the patch geometry the study
     cut for this map; a model of another geometry (patch resolution or calibration) is
     refused. `run_info_json` (selected.json or a point's metrics.json) gives the model's
-    MLflow run id for the record."""
+    MLflow run id for the record. `n_headings` and `stride_px` None: the config's
+    defaults (travmap.headings, travmap.stride_px)."""
     import torch
 
+    from krocktrav import config
     from krocktrav import models as shipped
     from krocktrav.learn import predictor
     from krocktrav.use import geotiff, travmap_figures
 
     torch.set_num_threads(threads)
+    n_headings = config.default("travmap", "headings") if n_headings is None else n_headings
+    stride_px = config.default("travmap", "stride_px") if stride_px is None else stride_px
     if model_path is None:
         model_path = str(shipped.default_model())
     out_dir = out_dir or default_out_dir(heightmap_path)
