@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from krocktrav.data.calibration_file import load_calibration
 from krocktrav.errors import DataError
 from krocktrav.io import read_json, read_parquet, write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
@@ -201,8 +202,6 @@ def run(
     out_parquet: str,
     drops_json: str,
 ):
-    from krocktrav.data.calibration import load_calibration
-
     df = read_parquet(logs_parquet)
     if df.empty:
         raise DataError(f"{logs_parquet}: log has no rows")

@@ -18,8 +18,9 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.data.advancement import advancement, clean, heading
+from krocktrav.data.calibration_file import load_calibration as load_calibration  # re-export
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, read_parquet, write_json
+from krocktrav.io import read_parquet, write_json
 from krocktrav.world.heightmap import Heightmap
 
 CALIBRATION_WINDOWS_S = (1.0, 2.0, 3.0)
@@ -139,18 +140,3 @@ def calibrate(
     result["speed_m_s"] = chosen["mean_m"] / window
     write_json(out_json, result)
     return result
-
-
-def load_calibration(path: str) -> dict:
-    cal = read_json(path)
-    for key in (
-        "window_s",
-        "mean_advancement_m",
-        "max_advancement_m",
-        "steady_start_s",
-        "heading_window_s",
-        "footprint",
-    ):
-        if key not in cal:
-            raise DataError(f"{path}: calibration has no '{key}' (rerun `krocktrav calibrate`)")
-    return cal

@@ -291,7 +291,7 @@ def run(
 
     `drops_jsons` (the .drops.json beside each advancement table) give the map's episode
     count by end reason (flips) and its cleaning counts, for the dataset card."""
-    from krocktrav.data.calibration import load_calibration
+    from krocktrav.data.calibration_file import load_calibration
 
     pcfg = cfg["patches"]
     hm = Heightmap.load(heightmap_path, nodata=True)

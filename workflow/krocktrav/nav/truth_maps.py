@@ -91,7 +91,7 @@ def to_grid(coarse: OrientedMaps, hm: Heightmap, stride_px: int, headings: int) 
 
 def run(cfg: dict, map_name: str, heightmap: str, calibration: str, out_dir: str) -> OrientedMaps:
     """The `krocktrav truth-maps` command."""
-    from krocktrav.data.calibration import load_calibration
+    from krocktrav.data.calibration_file import load_calibration
     from krocktrav.data.patches import threshold_m
     from krocktrav.use import oriented_maps
 

@@ -196,7 +196,7 @@ def run(
     figure_png: str,
 ) -> pd.DataFrame:
     """Compare the model and the simulator on every cell of one probe map."""
-    from krocktrav.data.calibration import load_calibration
+    from krocktrav.data.calibration_file import load_calibration
     from krocktrav.learn import predictor
 
     hm = Heightmap.load(heightmap_path)

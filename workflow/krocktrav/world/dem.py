@@ -20,7 +20,7 @@ from krocktrav.errors import SpecError
 from krocktrav.world.heightmap import MAX_GENERATED_SAMPLES
 
 if TYPE_CHECKING:
-    from krocktrav.world.families import _Ctx
+    from krocktrav.world.context import SpecContext
 
 IMPORT_SUFFIXES = (".png", ".npy", ".npz", ".tif", ".tiff")
 
@@ -97,7 +97,7 @@ def _read_file(
     return arr, stated, "north", 1.0, nodata
 
 
-def import_heights(ctx: _Ctx) -> np.ndarray:
+def import_heights(ctx: SpecContext) -> np.ndarray:
     """The heights of an `import` spec, resampled to its resolution_m (float32 metres)."""
     p, spec_path = ctx.params, ctx.spec_path
     spec = ctx.extra["spec"]

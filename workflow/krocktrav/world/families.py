@@ -11,16 +11,15 @@ declarations into the JSON schema that checks a spec.
 
 from __future__ import annotations
 
-import zlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import cv2
 import numpy as np
 
 from krocktrav.errors import SpecError
+from krocktrav.world.context import SpecContext
 
 
 @dataclass(frozen=True)
@@ -39,44 +38,13 @@ REQUIRED = object()
 
 @dataclass(frozen=True)
 class Family:
-    func: Callable[[_Ctx], np.ndarray]
+    func: Callable[[SpecContext], np.ndarray]
     params: dict[str, Param]
     doc: str
 
 
-@dataclass
-class _Ctx:
-    """What a family function sees: the grid, its validated parameters and seeded noise."""
-
-    shape: tuple[int, int]  # (ny, nx)
-    res: float
-    params: dict[str, Any]
-    seed: int
-    spec_path: Path
-    axes: dict[str, str] = field(default_factory=dict)  # ramp axis of each parameter
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def rng(self, purpose: str) -> np.random.Generator:
-        # One stream per purpose: changing one component's parameters leaves the others.
-        return np.random.default_rng([self.seed, zlib.crc32(purpose.encode())])
-
-    def ramp(self, name: str, axis: str | None = None) -> np.ndarray | float:
-        """The parameter as a number, or as a row/column ramping from lo to hi."""
-        v = self.params[name]
-        if not isinstance(v, list):
-            return float(v)
-        axis = axis or self.axes[name]
-        ny, nx = self.shape
-        if axis == "x":
-            return np.linspace(v[0], v[1], nx, dtype=np.float32)[None, :]
-        return np.linspace(v[0], v[1], ny, dtype=np.float32)[:, None]
-
-    def t(self, axis: str) -> np.ndarray:
-        """0 -> 1 along an axis, broadcastable to the grid."""
-        ny, nx = self.shape
-        if axis == "x":
-            return np.linspace(0, 1, nx, dtype=np.float32)[None, :]
-        return np.linspace(0, 1, ny, dtype=np.float32)[:, None]
+# The old private name of SpecContext.
+_Ctx = SpecContext
 
 
 def _noise(rng: np.random.Generator, shape: tuple[int, int], period_px: float) -> np.ndarray:
@@ -103,7 +71,9 @@ def _noise(rng: np.random.Generator, shape: tuple[int, int], period_px: float) -
     return n / max(float(np.abs(n).max()), 1e-6)
 
 
-def _noise_ramped(ctx: _Ctx, purpose: str, period: Any, axis: str, octaves: int = 1) -> np.ndarray:
+def _noise_ramped(
+    ctx: SpecContext, purpose: str, period: Any, axis: str, octaves: int = 1
+) -> np.ndarray:
     """Noise whose feature size is `period` metres, or ramps from lo to hi along `axis`.
 
     A ramped period is a blend of the two end scales, renormalised so the amplitude stays
@@ -135,7 +105,7 @@ def _zero_line_distance(n: np.ndarray) -> np.ndarray:
     return cv2.distanceTransform((~line).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
 
-def _band(ctx: _Ctx, dist_px: np.ndarray, width_m: Any) -> np.ndarray:
+def _band(ctx: SpecContext, dist_px: np.ndarray, width_m: Any) -> np.ndarray:
     """Pixels within a band of `width_m` (number or ramp) centred on the zero lines."""
     half_px = (np.asarray(width_m, np.float32) / ctx.res - 1.0) / 2.0
     return dist_px <= half_px
@@ -152,7 +122,9 @@ def _quantile_threshold(n: np.ndarray, frac_above: Any) -> np.ndarray | float:
     return thr.astype(np.float32) if thr.ndim else float(thr)
 
 
-def _rocks(ctx: _Ctx, height_name: str, feature_name: str, purpose: str = "rocks") -> np.ndarray:
+def _rocks(
+    ctx: SpecContext, height_name: str, feature_name: str, purpose: str = "rocks"
+) -> np.ndarray:
     """Rock texture: the positive part of two-octave noise, `height` tall at the peaks."""
     n = _noise_ramped(ctx, purpose, ctx.params[feature_name], ctx.axes[feature_name], 2)
     return np.maximum(n, 0.0) * ctx.ramp(height_name)
@@ -161,11 +133,11 @@ def _rocks(ctx: _Ctx, height_name: str, feature_name: str, purpose: str = "rocks
 # --------------------------------------------------------------------------- families
 
 
-def _flat(ctx: _Ctx) -> np.ndarray:
+def _flat(ctx: SpecContext) -> np.ndarray:
     return np.full(ctx.shape, ctx.params["height_m"], np.float32)
 
 
-def _bumps(ctx: _Ctx) -> np.ndarray:
+def _bumps(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     n = _noise_ramped(ctx, "bumps", p["period_m"], "y", p["octaves"])
     if p["positive"]:  # k*max(n, 0): bumps on flat ground
@@ -173,14 +145,14 @@ def _bumps(ctx: _Ctx) -> np.ndarray:
     return n * ctx.ramp("height_m", "x")
 
 
-def _holes(ctx: _Ctx) -> np.ndarray:
+def _holes(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     n = _noise_ramped(ctx, "holes", p["period_m"], "y")
     thr = _quantile_threshold(n, ctx.ramp("fill", "y"))
     return -(n > thr).astype(np.float32) * ctx.ramp("depth_m", "x")
 
 
-def _steps(ctx: _Ctx) -> np.ndarray:
+def _steps(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     n = _noise_ramped(ctx, "steps", p["period_m"], "y")
     # Terrace edges at equal-area quantiles; levels = 1 is k*sign(n), one step on n = 0.
@@ -189,19 +161,19 @@ def _steps(ctx: _Ctx) -> np.ndarray:
     return level * ctx.ramp("step_m", "x")
 
 
-def _rails(ctx: _Ctx) -> np.ndarray:
+def _rails(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     d = _zero_line_distance(_noise_ramped(ctx, "rails", p["spacing_m"], "y"))
     return -_band(ctx, d, ctx.ramp("width_m", "y")).astype(np.float32) * ctx.ramp("depth_m", "x")
 
 
-def _bars(ctx: _Ctx) -> np.ndarray:
+def _bars(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     d = _zero_line_distance(_noise_ramped(ctx, "bars", p["spacing_m"], "y"))
     return _band(ctx, d, ctx.ramp("width_m", "y")).astype(np.float32) * ctx.ramp("height_m", "x")
 
 
-def _walls(ctx: _Ctx) -> np.ndarray:
+def _walls(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     d = _zero_line_distance(_noise_ramped(ctx, "walls", p["spacing_m"], "y"))
     wall = _band(ctx, d, p["thickness_m"])
@@ -211,13 +183,13 @@ def _walls(ctx: _Ctx) -> np.ndarray:
     return wall.astype(np.float32) * ctx.ramp("height_m", "x")
 
 
-def _slope(ctx: _Ctx) -> np.ndarray:
+def _slope(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     hills = _noise_ramped(ctx, "slope", p["period_m"], "y") * ctx.ramp("height_m", "x")
     return hills + _rocks(ctx, "rocks_m", "rock_feature_m")
 
 
-def _ramps(ctx: _Ctx) -> np.ndarray:
+def _ramps(ctx: SpecContext) -> np.ndarray:
     p = ctx.params
     ny, nx = ctx.shape
     a = np.radians(p["direction_deg"])
@@ -231,13 +203,13 @@ def _ramps(ctx: _Ctx) -> np.ndarray:
     return h + _rocks(ctx, "rocks_m", "rock_feature_m")
 
 
-def _rock_texture(ctx: _Ctx) -> np.ndarray:
+def _rock_texture(ctx: SpecContext) -> np.ndarray:
     base = ctx.extra.get("base")
     r = _rocks(ctx, "height_m", "feature_m")
     return r if base is None else base + r
 
 
-def _import(ctx: _Ctx) -> np.ndarray:
+def _import(ctx: SpecContext) -> np.ndarray:
     from krocktrav.world.dem import import_heights
 
     return import_heights(ctx)
@@ -264,7 +236,7 @@ def _spread(v: Any, n: int) -> np.ndarray:
     return np.linspace(lo, hi, n) if n > 1 else np.array([float(lo)])
 
 
-def probe_layout(ctx: _Ctx) -> dict[str, Any]:
+def probe_layout(ctx: SpecContext) -> dict[str, Any]:
     """The cells of a probe map: a grid of lanes, one obstacle each, walked along +x.
 
     Column c holds magnitude value c, row r distance value r. In its lane the robot is
@@ -335,7 +307,7 @@ def probe_layout(ctx: _Ctx) -> dict[str, Any]:
     }
 
 
-def _probe(ctx: _Ctx) -> np.ndarray:
+def _probe(ctx: SpecContext) -> np.ndarray:
     p, res = ctx.params, ctx.res
     layout = probe_layout(ctx)
     # Returned to the terrain stage, as the import family returns its file's metadata.

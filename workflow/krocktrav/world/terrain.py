@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from krocktrav.errors import SpecError
-from krocktrav.world.families import FAMILIES, _Ctx
+from krocktrav.world.context import SpecContext
+from krocktrav.world.families import FAMILIES
 from krocktrav.world.heightmap import Heightmap
 from krocktrav.world.preview import preview_image, write_png
 from krocktrav.world.spec import load_spec
@@ -33,7 +34,9 @@ def _heights(spec: dict[str, Any], spec_path: Path) -> np.ndarray:
         extra["base"] = _heights(b, b["_path"])
     shape = _shape_of(spec) if spec["size_m"] is not None else (0, 0)
     axes = {k: (p.axis or "x") for k, p in fam.params.items()}
-    ctx = _Ctx(shape, spec["resolution_m"], spec["params"], spec["seed"], spec_path, axes, extra)
+    ctx = SpecContext(
+        shape, spec["resolution_m"], spec["params"], spec["seed"], spec_path, axes, extra
+    )
     return fam.func(ctx)
 
 
