@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.errors import DataError, MissingFileError
+from krocktrav.figures import pyplot, save_figure
 from krocktrav.io import atomic_path, read_json, read_npy, read_parquet, write_json, write_parquet
 
 log = logging.getLogger(__name__)
@@ -365,17 +366,8 @@ def card_markdown(card: dict) -> str:
     return "\n".join(lines)
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _histograms(splits: dict[str, pd.DataFrame], threshold: float, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     n = len(splits)
     # A grid of at most 4 panels a row: one row of 20 panels reads as a strip of dots.
     cols = min(n, 4)
@@ -398,14 +390,12 @@ def _histograms(splits: dict[str, pd.DataFrame], threshold: float, path: Path) -
         ax.set_ylabel("samples")
     fig.suptitle(f"advancement per split and map; dashed: threshold {threshold:.3f} m", fontsize=9)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def _gallery(s: pd.DataFrame, dirs: dict[str, str], geo: dict, path: Path, seed: int) -> None:
     """GALLERY_PER_CLASS random examples of each class (rows), pose marked, robot moving right."""
-    plt = _plt()
+    plt = pyplot()
     rng = np.random.default_rng(seed)
     fig, axes = plt.subplots(
         2,
@@ -444,9 +434,7 @@ def _gallery(s: pd.DataFrame, dirs: dict[str, str], geo: dict, path: Path, seed:
     fig.suptitle(
         "training patches: robot at + moving left to right (x: m ahead, y: m left)", fontsize=9
     )
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 class PatchSet:

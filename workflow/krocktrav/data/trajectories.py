@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from krocktrav.io import atomic_path, read_parquet
+from krocktrav.figures import pyplot, save_figure
+from krocktrav.io import read_parquet
 from krocktrav.world.heightmap import Heightmap
 
 
@@ -16,10 +17,7 @@ def trajectories(
     window_s: float | None = None,
 ) -> None:
     """Every cleaned path of one map over its hillshade, coloured by advancement."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     from krocktrav.world.preview import hillshade
 
@@ -58,6 +56,4 @@ def trajectories(
     )
     ax.title.set_fontsize(8)
     fig.tight_layout()
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out_png, dpi=110)

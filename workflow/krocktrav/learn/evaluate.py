@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from krocktrav.data.dataset import PatchSet
-from krocktrav.io import atomic_path, read_json, write_json, write_parquet
+from krocktrav.figures import pyplot, save_figure
+from krocktrav.io import read_json, write_json, write_parquet
 from krocktrav.learn import calibrate, metrics, predictor
 
 log = logging.getLogger(__name__)
@@ -182,10 +183,7 @@ def _log_run(study_json, chosen, test, result, out_figure, out_json) -> None:
 def figure(predictions, per_model: dict, selected: str, title: str, path: str) -> None:
     """ROC and precision-recall curves of every model (the selected one bold, the baseline
     dashed) and the selected model's reliability diagram before and after calibration."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, (roc, pr, rel) = plt.subplots(1, 3, figsize=(13, 4.2))
     for name, g in predictions.groupby("model", sort=False):
@@ -225,6 +223,4 @@ def figure(predictions, per_model: dict, selected: str, title: str, path: str) -
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6, loc="lower right" if ax is not pr else "lower left")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)

@@ -5,25 +5,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from krocktrav.figures import pyplot
 from krocktrav.learn import calibrate
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def close(fig) -> None:
-    _plt().close(fig)
+    pyplot().close(fig)
 
 
 def curves(history: list[dict], kept: int):
     """Training loss and validation AUC / accuracy per epoch, the kept epoch marked."""
-    plt = _plt()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2), layout="constrained")
     ep = [h["epoch"] + 1 for h in history]
     a.plot(ep, [h["train_loss"] for h in history], "o-")
@@ -39,7 +31,7 @@ def curves(history: list[dict], kept: int):
 
 def confusion(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5):
     """Counts of (true, predicted) on validation, calibrated probabilities at `threshold`."""
-    plt = _plt()
+    plt = pyplot()
     y = np.asarray(labels) > 0.5
     p = np.asarray(probs) >= threshold
     cm = np.array([[np.sum(~y & ~p), np.sum(~y & p)], [np.sum(y & ~p), np.sum(y & p)]])
@@ -57,7 +49,7 @@ def confusion(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5):
 
 def reliability(labels: np.ndarray, raw: np.ndarray, calibrated: np.ndarray, bins: int = 10):
     """Observed frequency against predicted probability, before and after calibration."""
-    plt = _plt()
+    plt = pyplot()
     y = np.asarray(labels, np.float64)
     edges = np.linspace(0, 1, bins + 1)
     fig, ax = plt.subplots(figsize=(3.8, 3.4), layout="constrained")

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from krocktrav.figures import pyplot, save_figure
 from krocktrav.io import atomic_path, read_json, read_parquet, write_json
 
 MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece")
@@ -157,10 +158,7 @@ def learning_curve(models, chosen: dict):
 
 
 def curve_figure(curve, evaluations: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(5, 4))
     f = curve["fraction"].to_numpy() * 100
@@ -183,9 +181,7 @@ def curve_figure(curve, evaluations: list[dict], path: Path) -> None:
     ax.set_xticks(f, [f"{v:g}" for v in f])
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 # The study run's headline: the selected model's scores over the evaluated maps.

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from krocktrav.io import atomic_path, read_json
+from krocktrav.figures import pyplot, save_figure
+from krocktrav.io import read_json
 from krocktrav.use import oriented_maps
 from krocktrav.world.heightmap import Heightmap
 
@@ -57,10 +58,7 @@ def paths_figure(
     trial_files: list[str] = (),
 ) -> None:
     """One panel per method (plan files, their trials' MCAPs and JSONs in the same order)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.colors import LightSource
 
     from krocktrav.data.poses import read_mcap
@@ -148,18 +146,13 @@ def paths_figure(
     )
     if im is not None:
         fig.colorbar(im, ax=axes, fraction=0.02, pad=0.01, label="traversability")
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
+    save_figure(fig, out_png)
 
 
 def reliability_figure(summary_json: str, out_png: str) -> None:
     """Predicted against achieved success over all test maps, per method that predicts;
     marker area ~ walks in the bin; the ECE in the legend."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     summary = read_json(summary_json)
     fig, ax = plt.subplots(figsize=(5.2, 5.0), dpi=100)
@@ -191,6 +184,4 @@ def reliability_figure(summary_json: str, out_png: str) -> None:
     )
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
+    save_figure(fig, out_png)

@@ -24,7 +24,8 @@ import pandas as pd
 
 from krocktrav.data.dataset import PatchSet
 from krocktrav.errors import DataError
-from krocktrav.io import atomic_path, read_json, read_parquet, write_parquet
+from krocktrav.figures import pyplot, save_figure
+from krocktrav.io import read_json, read_parquet, write_parquet
 
 GROUPS = (
     "confident_traversable",
@@ -170,15 +171,6 @@ def heat_maps(model, patches: np.ndarray, probs: np.ndarray) -> tuple[np.ndarray
 # --------------------------------------------------------------------------- galleries
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def gallery(
     patches: np.ndarray,
     heat: np.ndarray,
@@ -191,7 +183,7 @@ def gallery(
 ) -> None:
     """One group's gallery PNG: patch in height colours, heat map over it, robot's pixel
     and heading, label, probability and advancement."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
@@ -244,9 +236,7 @@ def gallery(
         "T/N: labelled traversable or not; adv: true advancement",
         fontsize=8,
     )
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 def run(

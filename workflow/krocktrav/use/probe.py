@@ -26,6 +26,7 @@ import pandas as pd
 from krocktrav.data.advancement import advancement
 from krocktrav.data.patches import PatchGeometry, cut, threshold_m
 from krocktrav.errors import DataError
+from krocktrav.figures import pyplot, save_figure
 from krocktrav.io import atomic_path, read_parquet, write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
@@ -232,15 +233,6 @@ def run(
 # --------------------------------------------------------------------------- figures
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _label(obstacle: str, unit: str) -> str:
     return {
         "wall": "wall height",
@@ -269,7 +261,7 @@ def _heat(
             ax.text(c, r, f"{v:.2f}", ha="center", va="center", fontsize=6)
     for _, cell in t[~t["agree"] & boxes].iterrows():  # disagreeing cells boxed
         ax.add_patch(
-            _plt().Rectangle(
+            pyplot().Rectangle(
                 (cell["col"] - 0.5, cell["row"] - 0.5), 1, 1, fill=False, ec="k", lw=1.5
             )
         )
@@ -293,7 +285,7 @@ def _map_figure(
 ) -> None:
     from krocktrav.world.preview import preview_image
 
-    plt = _plt()
+    plt = pyplot()
     rows = int(t["row"].max()) + 1
     h = 1.2 + 0.45 * rows
     fig = plt.figure(figsize=(15, 2.6 + h), layout="constrained")
@@ -321,9 +313,7 @@ def _map_figure(
         f"(flips fail); agree on {int(t['agree'].sum())} of {len(t)} cells",
         fontsize=9,
     )
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 # --------------------------------------------------------------------------- agreement
@@ -371,7 +361,7 @@ def agreement(cell_parquets: list[str], out_json: str, out_csv: str, figure_png:
 
 
 def _agreement_figure(t: pd.DataFrame, summary: dict, dis: pd.DataFrame, path: str) -> None:
-    plt = _plt()
+    plt = pyplot()
     listed = dis.reindex(dis["difference"].abs().sort_values(ascending=False).index)[:18]
     fig = plt.figure(figsize=(13, 4.2 + 0.2 * len(listed)), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[4.0, 0.6 + 0.2 * len(listed)])
@@ -426,6 +416,4 @@ def _agreement_figure(t: pd.DataFrame, summary: dict, dis: pd.DataFrame, path: s
         ax.set_title(f"cells where they disagree{more}", fontsize=9)
     else:
         ax.set_title("they agree on every cell", fontsize=9)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)

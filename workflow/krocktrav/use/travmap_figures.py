@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from krocktrav.io import atomic_path
+from krocktrav.figures import pyplot, save_figure
 from krocktrav.world.heightmap import Heightmap
 from krocktrav.world.preview import hillshade
 
@@ -17,19 +17,8 @@ UNKNOWN = (0.27, 0.35, 0.85, 1.0)  # blue: outside the colour map
 _LABEL = "P(traversable)"
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig, path: Path, dpi: int = 110) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
-    _plt().close(fig)
+    save_figure(fig, path, dpi=dpi)
 
 
 def _cmap():
@@ -83,7 +72,7 @@ def _unknown_patch():
 
 def draw_minimum(hm: Heightmap, tm, name: str, path: Path) -> None:
     """Hillshade | minimum over headings on the hillshade, with a colour bar."""
-    plt = _plt()
+    plt = pyplot()
     ext_map, ext_grid = _extents(hm, tm)
     sx, sy = hm.size_m
     w = 4.2 * sx / max(sx, sy)
@@ -104,7 +93,7 @@ def draw_minimum(hm: Heightmap, tm, name: str, path: Path) -> None:
 
 def draw_headings(hm: Heightmap, tm, name: str, path: Path) -> None:
     """8 headings (or all if fewer), each on the hillshade, an arrow showing the heading."""
-    plt = _plt()
+    plt = pyplot()
     k = len(tm.headings_rad)
     picks = sorted({round(i * k / 8) % k for i in range(min(8, k))})
     cols = min(4, len(picks))
@@ -139,7 +128,7 @@ def draw_headings(hm: Heightmap, tm, name: str, path: Path) -> None:
 
 def draw_view3d(hm: Heightmap, tm, name: str, path: Path, max_side: int = 160) -> None:
     """The terrain as a 3-D surface coloured by the minimum over headings."""
-    plt = _plt()
+    plt = pyplot()
     s = tm.stride_px
     z = hm.heights[::s, ::s]
     vals = tm.minimum
