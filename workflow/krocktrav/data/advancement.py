@@ -106,7 +106,11 @@ def advancement(
 def tilt(df: pd.DataFrame) -> np.ndarray:
     """Angle between the body's up axis and world z from the ZYX roll and pitch:
     cos(tilt) = cos(roll) cos(pitch). Pitch and roll alike (a test on |pitch| never fires:
-    arcsin keeps it within +-pi/2)."""
+    arcsin keeps it within +-pi/2).
+
+    The label path's flip test. The simulator and the probe take the same angle from the
+    quaternion (`krocktrav.sim.robot.tilt`): equal in exact arithmetic but not to the last
+    bit (about 1e-13 rad apart), so each keeps its own formula."""
     c = np.cos(df["roll"].to_numpy()) * np.cos(df["pitch"].to_numpy())
     return np.arccos(np.clip(c, -1.0, 1.0))
 

@@ -395,8 +395,7 @@ class Krock:
             pos[1] - (vy + w * ty + z * tx - x * tz),
             pos[2] - (vz + w * tz + x * ty - y * tx),
         )
-        tilt = math.acos(_clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))
-        return ref, body, tilt
+        return ref, body, tilt_float(x, y)
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Front girdle position; orientation with the front girdle's roll and pitch and the
@@ -423,10 +422,19 @@ def tilt(quat) -> np.ndarray:
 
     Pitch and roll alike fire it: an Euler-angle test misses a backward tip-over (pitch
     from arcsin stays within +-pi/2). Yaw does not enter: R[2, 2] = 1 - 2 (x^2 + y^2).
+    The simulator's flip test (`tilt_float`, per step) and the probe's use the same formula.
+    (Cleaning labels flips from the logged roll and pitch instead,
+    `krocktrav.data.advancement.tilt`: equal in exact arithmetic, not to the last bit.)
     """
     q = np.asarray(quat, np.float64)
     x, y = q[..., 0], q[..., 1]
     return np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))
+
+
+def tilt_float(x: float, y: float) -> float:
+    """`tilt` of one quaternion from its x and y, in plain floats for the simulation loop
+    (no numpy call per step); the same operations, so the same bits."""
+    return math.acos(_clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))
 
 
 def gait_footprint(

@@ -28,6 +28,7 @@ from krocktrav.data.patches import PatchGeometry, cut, threshold_m
 from krocktrav.errors import DataError
 from krocktrav.figures import pyplot, save_figure
 from krocktrav.io import atomic_path, read_parquet, write_json, write_parquet
+from krocktrav.sim.robot import tilt
 from krocktrav.world.heightmap import Heightmap
 
 CELL_COLUMNS = [
@@ -69,8 +70,7 @@ def window_start_s(cleaning: dict, calibration: dict) -> float:
 
 def _tilt(df: pd.DataFrame) -> np.ndarray:
     """Angle (rad) between the body's up axis and world z (the simulator's flip test)."""
-    qx, qy = df["qx"].to_numpy(), df["qy"].to_numpy()
-    return np.arccos(np.clip(1.0 - 2.0 * (qx * qx + qy * qy), -1.0, 1.0))
+    return tilt(df[["qx", "qy", "qz", "qw"]].to_numpy(np.float64))
 
 
 def episode_outcomes(
