@@ -161,18 +161,20 @@ TRAIN_MAPS = ROLES["train"] + ROLES["validation"]
 # Traversability maps (rules/travmap.smk): every test and apply map, by the study's
 # selected model or by a model file from elsewhere (travmap.model); a model is an input.
 TRAVMAP_MAPS = sorted(set(ROLES["test"]) | set(APPLY))
+# Sweep points p0, p1, ... (config.sweep_points expands the grids); rules/train.smk
+# trains them.
 _models = [hp["model"] for hp in kconfig.sweep_points(config)]
-SWEEP = list(range(len(_models)))
+POINTS = [f"p{i}" for i in range(len(_models))]
 if config["travmap"]["model"] in _models:  # a model name: its first sweep point
     config["travmap"]["model"] = f"p{_models.index(config['travmap']['model'])}"
 if config["travmap"]["model"] == "selected":
     TRAVMAP_MODEL = f"{R}/models/selected/model.pt"
     TRAVMAP_RUN_INFO = [f"{R}/models/selected.json"]
 elif re.fullmatch(r"p\d+", config["travmap"]["model"]):  # a sweep point of this study
-    if int(config["travmap"]["model"][1:]) not in SWEEP:
+    if config["travmap"]["model"] not in POINTS:
         raise WorkflowError(
             f"config: key 'travmap.model': '{config['travmap']['model']}' is not a sweep "
-            f"point (train.sweep has p0..p{len(SWEEP) - 1})"
+            f"point (train.sweep has p0..p{len(POINTS) - 1})"
         )
     TRAVMAP_MODEL = f"{R}/models/{config['travmap']['model']}/model.pt"
     TRAVMAP_RUN_INFO = [f"{R}/models/{config['travmap']['model']}/metrics.json"]
@@ -208,9 +210,7 @@ def travmap_geometry(wildcards):
     a model from elsewhere (it brings its geometry)."""
     if wildcards.map in ROLES["test"]:
         return [f"{R}/patches/{wildcards.map}/geometry.json"]
-    if config["travmap"]["model"] == "selected" or config["travmap"]["model"] in [
-        f"p{i}" for i in SWEEP
-    ]:
+    if config["travmap"]["model"] == "selected" or config["travmap"]["model"] in POINTS:
         return [f"{R}/dataset/geometry.json"]
     return []
 

@@ -1,8 +1,7 @@
 # Training: one job per sweep point, selection on validation only, the learning curve.
 
-# Sweep points p0, p1, ... (config.sweep_points expands the grids) and the learning-curve
-# models lc<percent> (the selected configuration on a share of the training runs).
-POINTS = [f"p{i}" for i in range(len(kconfig.sweep_points(config)))]
+# The sweep points (POINTS, common.smk) and the learning-curve models lc<percent> (the
+# selected configuration on a share of the training runs).
 LC = {f"lc{f * 100:g}": f for f in config["train"]["learning_curve"]["fractions"]}
 MODELS = POINTS + list(LC)
 
