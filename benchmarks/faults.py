@@ -138,7 +138,7 @@ def _read_back(results: Path) -> list[str]:
     from PIL import Image
 
     from krocktrav.data.poses import LogError, read_mcap
-    from krocktrav.io import read_json, read_npy, read_parquet
+    from krocktrav.files import read_json, read_npy, read_parquet
     from krocktrav.learn import predictor
     from krocktrav.nav.figures import _episodes
 

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from krocktrav import config
-from krocktrav.io import read_json, write_json
+from krocktrav.files import read_json, write_json
 
 
 def _rate(v: dict, digits: int = 2) -> str:

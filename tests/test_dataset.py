@@ -15,7 +15,7 @@ from test_patches import CAL
 
 from krocktrav.data.dataset import PatchSet, build, build_test_set, card, roles
 from krocktrav.data.patches import run
-from krocktrav.io import write_json, write_parquet
+from krocktrav.files import write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
 PATCHES = {

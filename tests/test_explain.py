@@ -168,7 +168,7 @@ def test_a_model_without_features_is_refused():
 
 def test_run_writes_four_galleries_and_their_samples(trained, tmp_path):
     from krocktrav.config import validate
-    from krocktrav.io import write_json, write_npy, write_parquet
+    from krocktrav.files import write_json, write_npy, write_parquet
 
     x, y, _ = _blocks(120, 2)
     y[:12] = 1 - y[:12]  # wrong labels, so both kinds of error exist (6 each)

@@ -1,6 +1,6 @@
 """Outputs on a hostile disk: corruption found on read, a full disk named, writes durable.
 
-Every output kind goes through krocktrav.io: .npy files carry a SHA-256 trailer that every
+Every output kind goes through krocktrav.files: .npy files carry a SHA-256 trailer that every
 read verifies, Parquet its page checksums; a write that fails (a real 64 KiB tmpfs filled
 up) names the file, says "no space left on device" and leaves nothing that looks complete.
 """
@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from krocktrav import io as kio
+from krocktrav import files as kio
 from krocktrav.errors import DataError, KrockError, WriteError
 from krocktrav.world.heightmap import Heightmap
 

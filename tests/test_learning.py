@@ -12,8 +12,16 @@ import yaml
 from conftest import ROOT
 from krocktrav import config as kconfig
 from krocktrav.data.dataset import PatchSet, roles
-from krocktrav.io import write_npy
-from krocktrav.learn import baseline, calibrate, metrics, models, predictor, select, train
+from krocktrav.files import write_npy
+from krocktrav.learn import (
+    baseline,
+    metrics,
+    models,
+    predictor,
+    selection,
+    temperature_scaling,
+    train,
+)
 
 SMALL = yaml.safe_load((ROOT / "tests/configs/small.yaml").read_text())
 
@@ -153,19 +161,19 @@ def test_temperature_scaling_fixes_overconfidence_and_keeps_ranking():
     z = rng.normal(0, 2, 5000)
     y = (rng.random(5000) < 1 / (1 + np.exp(-z))).astype(np.float32)
     over = 4 * z  # four times too confident
-    t = calibrate.fit_temperature(over, y)
+    t = temperature_scaling.fit_temperature(over, y)
     assert t == pytest.approx(4, rel=0.15)
-    before = calibrate.ece(predictor.sigmoid(over), y)
-    after = calibrate.ece(predictor.sigmoid(over / t), y)
+    before = temperature_scaling.ece(predictor.sigmoid(over), y)
+    after = temperature_scaling.ece(predictor.sigmoid(over / t), y)
     assert after < before / 3
     assert metrics.auc(y, predictor.sigmoid(over / t)) == pytest.approx(metrics.auc(y, over))
-    assert calibrate.fit_temperature(over, np.ones(5000)) == 1.0
+    assert temperature_scaling.fit_temperature(over, np.ones(5000)) == 1.0
 
 
 def test_ece_of_perfect_and_constant_predictions():
     y = np.array([0, 1] * 500)
-    assert calibrate.ece(np.full(1000, 0.5), y) == pytest.approx(0.0)
-    assert calibrate.ece(np.full(1000, 0.9), y) == pytest.approx(0.4)
+    assert temperature_scaling.ece(np.full(1000, 0.5), y) == pytest.approx(0.0)
+    assert temperature_scaling.ece(np.full(1000, 0.9), y) == pytest.approx(0.4)
 
 
 def test_weighted_average_precision_equals_sklearn_on_repeated_samples():
@@ -341,18 +349,18 @@ def test_selection_by_mean_over_seeds_and_a_tie_is_called_a_tie():
         _point("p3", "microresnet3", 1, 0.93),
         _point("p4", "hog_rf", 0, 0.80),
     ]
-    configs = select.configurations(points)
+    configs = selection.configurations(points)
     assert [c["points"] for c in configs] == [["p2", "p3"], ["p0", "p1"], ["p4"]]
-    v = select.verdict(configs)
+    v = selection.verdict(configs)
     assert v["gap"] == pytest.approx(0.0075) and v["seed_spread"] == pytest.approx(0.04)
     assert v["tie"] is True and "tie" in v["note"]
     points[0]["val_auc"] = 0.70
     points[1]["val_auc"] = 0.71
-    assert select.verdict(select.configurations(points))["tie"] is False
+    assert selection.verdict(selection.configurations(points))["tie"] is False
 
 
 def test_select_writes_relative_paths_and_copies_the_best_seed(tmp_path):
-    from krocktrav.io import read_json, write_json
+    from krocktrav.files import read_json, write_json
 
     points = [_point("p0", "cnn", 0, 0.9), _point("p1", "cnn", 1, 0.95)]
     files, models_ = [], []
@@ -362,7 +370,7 @@ def test_select_writes_relative_paths_and_copies_the_best_seed(tmp_path):
         files.append(str(tmp_path / f"models/{p['name']}/metrics.json"))
         models_.append(str(tmp_path / f"models/{p['name']}/model.pt"))
     out = tmp_path / "models/selected.json"
-    select.select(files, models_, out, tmp_path / "models/selected/model.pt", tmp_path / "s.csv")
+    selection.select(files, models_, out, tmp_path / "models/selected/model.pt", tmp_path / "s.csv")
     chosen = read_json(out)
     assert chosen["point"] == "p1" and chosen["model"] == "models/selected/model.pt"
     assert (tmp_path / "models/selected/model.pt").read_bytes() == b"p1"

@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT
-from krocktrav.io import write_npy
+from krocktrav.files import write_npy
 
 SERVER = ROOT / "scripts/mlflow_server.sh"
 KROCKTRAV = str(Path(sys.executable).parent / "krocktrav")

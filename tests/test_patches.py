@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from krocktrav.data.patches import cut, cut_loop, geometry, load, run, subsample, threshold_m
-from krocktrav.io import write_json, write_parquet
+from krocktrav.files import write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
 # A footprint like calibration.json's: the body's reach behind, ahead and to the sides of

@@ -19,7 +19,7 @@ from conftest import copy_project, snakemake
 from krocktrav import config
 from krocktrav.data.poses import read_mcap
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, write_json
+from krocktrav.files import read_json, write_json
 from krocktrav.nav import lattice, navigate, tune
 from krocktrav.nav.bench import feasibility, make_pairs, reliability, summarise
 from krocktrav.nav.lattice import Planner, SuccessModel, build_lattice, plan_path

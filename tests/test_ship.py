@@ -47,7 +47,7 @@ def test_card_is_built_from_the_study_files(small_study, tmp_path):
     card read from the study's files (models.csv, <map>.json, train.parquet)."""
     import pandas as pd
 
-    from krocktrav.io import read_parquet
+    from krocktrav.files import read_parquet
     from krocktrav.learn import predictor, ship
 
     res = small_study / "results/small"

@@ -164,8 +164,8 @@ def test_training_run_pages_tell_the_truth(tmp_path):
     import pandas as pd
     import pytest
 
-    from krocktrav.io import write_npy
-    from krocktrav.learn import predictor, select, summary, train
+    from krocktrav.files import write_npy
+    from krocktrav.learn import predictor, selection, summary, train
 
     rng = np.random.default_rng(0)
     p, n = 33, 480
@@ -234,7 +234,7 @@ def test_training_run_pages_tell_the_truth(tmp_path):
         "figures/reliability.png",
     }
 
-    chosen = select.select(
+    chosen = selection.select(
         [str(out / "metrics.json")],
         [str(out / "model.pt")],
         str(results / "models/selected.json"),

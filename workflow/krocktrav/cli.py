@@ -114,7 +114,7 @@ def _train(a):
     import json
 
     from krocktrav.errors import KrockError
-    from krocktrav.io import read_json
+    from krocktrav.files import read_json
     from krocktrav.learn import train
 
     if (a.hp is None) == (a.selected is None):
@@ -138,9 +138,9 @@ def _train(a):
 
 
 def _select(a):
-    from krocktrav.learn import select
+    from krocktrav.learn import selection
 
-    select.select(a.metrics, a.models, a.out, a.out_model, a.out_table, a.study)
+    selection.select(a.metrics, a.models, a.out, a.out_model, a.out_table, a.study)
 
 
 def _evaluate(a):

@@ -1,5 +1,5 @@
 """The package's one way to draw and save a figure: matplotlib's pyplot on the Agg backend
-(no display needed) and a PNG written atomically (`krocktrav.io.atomic_path`: a temporary
+(no display needed) and a PNG written atomically (`krocktrav.files.atomic_path`: a temporary
 beside the target, fsynced, then renamed)."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ def pyplot():
 def save_figure(fig, path: str | os.PathLike, **savefig_kwargs) -> None:
     """Save `fig` as a PNG at `path` (atomically; `savefig_kwargs` go to `fig.savefig`, dpi
     say), then close it."""
-    from krocktrav.io import atomic_path
+    from krocktrav.files import atomic_path
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", **savefig_kwargs)

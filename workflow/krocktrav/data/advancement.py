@@ -17,7 +17,7 @@ import pandas as pd
 
 from krocktrav.data.calibration_file import load_calibration
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, read_parquet, write_json, write_parquet
+from krocktrav.files import read_json, read_parquet, write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
 DROP_REASONS = ("settle", "ramp_in", "flipped", "edge", "window_past_end")
@@ -238,7 +238,7 @@ def run(
 def summarise_drops(drops_jsons: list[str], out_csv: str) -> pd.DataFrame:
     """One row per run (map, seed, episode): how it ended, rows in, dropped per reason,
     rows out, and the failure windows among them (kept, labelled not traversable)."""
-    from krocktrav.io import atomic_path
+    from krocktrav.files import atomic_path
 
     rows = [r for p in drops_jsons for r in read_json(p)["episodes"]]
     table = pd.DataFrame(rows, columns=[*_KEYS, "end_reason", *COUNTS])

@@ -20,7 +20,7 @@ import pandas as pd
 from krocktrav.data.advancement import advancement, clean, heading
 from krocktrav.data.calibration_file import load_calibration as load_calibration  # re-export
 from krocktrav.errors import DataError
-from krocktrav.io import read_parquet, write_json
+from krocktrav.files import read_parquet, write_json
 from krocktrav.world.heightmap import Heightmap
 
 CALIBRATION_WINDOWS_S = (1.0, 2.0, 3.0)

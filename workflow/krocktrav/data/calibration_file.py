@@ -8,7 +8,7 @@ importing what makes one (no import cycle). See docs/patches.md.
 from __future__ import annotations
 
 from krocktrav.errors import DataError
-from krocktrav.io import read_json
+from krocktrav.files import read_json
 
 
 def load_calibration(path: str) -> dict:

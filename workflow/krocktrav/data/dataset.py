@@ -17,7 +17,14 @@ import pandas as pd
 
 from krocktrav.errors import DataError, MissingFileError
 from krocktrav.figures import pyplot, save_figure
-from krocktrav.io import atomic_path, read_json, read_npy, read_parquet, write_json, write_parquet
+from krocktrav.files import (
+    atomic_path,
+    read_json,
+    read_npy,
+    read_parquet,
+    write_json,
+    write_parquet,
+)
 
 log = logging.getLogger(__name__)
 

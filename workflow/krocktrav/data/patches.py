@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import read_npy, read_parquet, write_json, write_npy, write_parquet
+from krocktrav.files import read_npy, read_parquet, write_json, write_npy, write_parquet
 from krocktrav.world.heightmap import Heightmap
 
 # A patch pixel is inside the map when its map coordinate lies in [0, n - 1] up to this
@@ -375,7 +375,7 @@ def run(
 def _episode_counts(drops_jsons: list[str]) -> dict:
     """Simulated episodes of the map by end reason, and the cleaning counts (pose rows)."""
     from krocktrav.data.advancement import COUNTS
-    from krocktrav.io import read_json
+    from krocktrav.files import read_json
     from krocktrav.sim.topics import CAMPAIGN_END_REASONS
 
     episodes = [e for p in drops_jsons for e in read_json(p)["episodes"]]

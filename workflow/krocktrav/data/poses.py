@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import write_parquet
+from krocktrav.files import write_parquet
 from krocktrav.sim.topics import END_REASONS, JOINT_TOPIC, POSE_TOPIC
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from krocktrav.figures import pyplot, save_figure
-from krocktrav.io import read_parquet
+from krocktrav.files import read_parquet
 from krocktrav.world.heightmap import Heightmap
 
 

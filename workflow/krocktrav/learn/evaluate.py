@@ -15,8 +15,8 @@ import numpy as np
 
 from krocktrav.data.dataset import PatchSet
 from krocktrav.figures import pyplot, save_figure
-from krocktrav.io import read_json, write_json, write_parquet
-from krocktrav.learn import calibrate, metrics, predictor
+from krocktrav.files import read_json, write_json, write_parquet
+from krocktrav.learn import metrics, predictor, temperature_scaling
 
 log = logging.getLogger(__name__)
 
@@ -45,8 +45,8 @@ def score(
     ):
         reps[key] = metrics.bootstrap_replicates(labels, probs, runs, stat, n_boot)
         m[f"{key}_lo"], m[f"{key}_hi"] = metrics.percentile_interval(reps[key])
-    m["ece_before"] = calibrate.ece(raw, labels)
-    m["ece"] = calibrate.ece(probs, labels)
+    m["ece_before"] = temperature_scaling.ece(raw, labels)
+    m["ece"] = temperature_scaling.ece(probs, labels)
     m["temperature"] = float(temperature)
     m["runs"] = int(len(np.unique(runs)))
     return m, reps, probs
@@ -190,7 +190,7 @@ def figure(predictions, per_model: dict, selected: str, title: str, path: str) -
                 ("probability_uncalibrated", f"before (ECE {m['ece_before']:.3f})", ":"),
                 ("probability", f"after (ECE {m['ece']:.3f})", "-"),
             ):
-                r = calibrate.reliability(g[col].to_numpy(), y)
+                r = temperature_scaling.reliability(g[col].to_numpy(), y)
                 ok = r["count"] > 0
                 rel.plot(r["mean_predicted"][ok], r["observed"][ok], "o" + st, label=label)
     roc.plot([0, 1], [0, 1], "k:", lw=0.8)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from krocktrav.figures import pyplot
-from krocktrav.learn import calibrate
+from krocktrav.learn import temperature_scaling
 
 
 def close(fig) -> None:
@@ -58,7 +58,7 @@ def reliability(labels: np.ndarray, raw: np.ndarray, calibrated: np.ndarray, bin
         idx = np.clip(np.digitize(probs, edges) - 1, 0, bins - 1)
         x = [probs[idx == b].mean() for b in range(bins) if np.any(idx == b)]
         f = [y[idx == b].mean() for b in range(bins) if np.any(idx == b)]
-        ece = calibrate.ece(probs, labels)
+        ece = temperature_scaling.ece(probs, labels)
         ax.plot(x, f, "o-", label=f"{label} calibration (ECE {ece:.3f})")
     ax.set(xlabel="predicted P(traversable)", ylabel="observed frequency", xlim=(0, 1))
     ax.set(ylim=(0, 1))

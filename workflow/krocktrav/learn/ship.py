@@ -16,7 +16,7 @@ import shutil
 from pathlib import Path
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import atomic_path, read_json, read_parquet, write_json
+from krocktrav.files import atomic_path, read_json, read_parquet, write_json
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from krocktrav.figures import pyplot, save_figure
-from krocktrav.io import atomic_path, read_json, read_parquet, write_json
+from krocktrav.files import atomic_path, read_json, read_parquet, write_json
 
 MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece")
 
@@ -93,7 +93,7 @@ def run(
     chosen = read_json(selected_json)
     out = Path(out_dir)
     per_map = pd.DataFrame([{k: v for k, v in e.items() if k != "models"} for e in evaluations])
-    from krocktrav.learn.select import point_row
+    from krocktrav.learn.selection import point_row
 
     trained = pd.DataFrame([point_row(read_json(p)) for p in metrics_jsons])
     models = model_table(evaluations, boots, trained)

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from krocktrav.errors import KrockError
-from krocktrav.io import read_json, write_json
+from krocktrav.files import read_json, write_json
 
 log = logging.getLogger(__name__)
 
@@ -140,7 +140,7 @@ def create_store(results: Path) -> None:
                 f"runs you need, delete it and rerun the same command: rm {db}"
             )
         return
-    from krocktrav.io import atomic_path
+    from krocktrav.files import atomic_path
 
     with atomic_path(db) as tmp:
         tmp.unlink()  # SQLite creates the file itself

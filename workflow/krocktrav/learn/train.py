@@ -20,8 +20,8 @@ from torch import nn
 
 from krocktrav.data.dataset import PatchSet
 from krocktrav.errors import KrockError
-from krocktrav.io import atomic_path, read_json, write_json
-from krocktrav.learn import baseline, calibrate, metrics, models, predictor
+from krocktrav.files import atomic_path, read_json, write_json
+from krocktrav.learn import baseline, metrics, models, predictor, temperature_scaling
 
 log = logging.getLogger(__name__)
 
@@ -205,12 +205,14 @@ def train_model(
             hp, x_train, train_set.labels, x_val, val_set.labels, dev, on_epoch
         )
         kw, params = {"net": obj}, models.parameters(obj)
-    temperature = calibrate.fit_temperature(val_logits, val_set.labels)
+    temperature = temperature_scaling.fit_temperature(val_logits, val_set.labels)
     cal = {
         "method": "temperature",
         "fitted_on": "validation",
-        "val_ece_before": calibrate.ece(predictor.sigmoid(val_logits), val_set.labels),
-        "val_ece_after": calibrate.ece(predictor.sigmoid(val_logits / temperature), val_set.labels),
+        "val_ece_before": temperature_scaling.ece(predictor.sigmoid(val_logits), val_set.labels),
+        "val_ece_after": temperature_scaling.ece(
+            predictor.sigmoid(val_logits / temperature), val_set.labels
+        ),
     }
     content = predictor.model_file(hp["model"], hp, geometry, temperature, cal, **kw)
     with atomic_path(out_model) as tmp:

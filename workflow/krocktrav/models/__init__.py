@@ -34,7 +34,7 @@ def default_model() -> Path:
 
 def card() -> dict:
     """The shipped model's card (training maps, geometry, calibration, test AUCs)."""
-    from krocktrav.io import read_json
+    from krocktrav.files import read_json
 
     return read_json(_path(CARD))
 

@@ -35,7 +35,7 @@ import zlib
 import numpy as np
 
 from krocktrav.errors import DataError
-from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.files import atomic_path, read_json, write_json
 from krocktrav.nav.terrain_cost import terrain_probability
 from krocktrav.nav.walk import OUTCOMES
 from krocktrav.world.heightmap import Heightmap

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from krocktrav.figures import pyplot, save_figure
-from krocktrav.io import read_json
+from krocktrav.files import read_json
 from krocktrav.use import oriented_maps
 from krocktrav.world.heightmap import Heightmap
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from krocktrav.io import read_json
+from krocktrav.files import read_json
 from krocktrav.nav import lattice
 from krocktrav.nav.methods import METHODS, maps_kind
 from krocktrav.sim.render import GIF_SPEEDUP, HEIGHT, WIDTH, snapshot, terrain_view
@@ -36,7 +36,7 @@ def render_trial(
     import pybullet
     from pybullet_utils.bullet_client import BulletClient
 
-    from krocktrav.io import atomic_path
+    from krocktrav.files import atomic_path
     from krocktrav.nav import walk
     from krocktrav.use import oriented_maps
     from krocktrav.world.heightfield import add_heightfield_tiles

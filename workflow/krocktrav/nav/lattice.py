@@ -37,7 +37,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, write_json
+from krocktrav.files import read_json, write_json
 from krocktrav.nav.methods import maps_kind
 from krocktrav.use import oriented_maps
 from krocktrav.use.oriented_maps import OrientedMaps

@@ -21,7 +21,7 @@ import logging
 from dataclasses import asdict
 
 from krocktrav.errors import DataError
-from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.files import atomic_path, read_json, write_json
 from krocktrav.nav import lattice
 from krocktrav.nav.methods import METHODS, TUNED
 from krocktrav.nav.walk import Simulator, walk_pairs, write_runlog_meta

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 
-from krocktrav.io import read_json
+from krocktrav.files import read_json
 
 RATES = ("success_feasible", "correct_refusal", "false_refusal", "score")
 

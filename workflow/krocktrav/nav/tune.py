@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, write_json
+from krocktrav.files import read_json, write_json
 from krocktrav.nav.bench import reliability
 from krocktrav.nav.lattice import SuccessModel
 from krocktrav.nav.methods import maps_kind

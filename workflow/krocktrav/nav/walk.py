@@ -32,7 +32,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from krocktrav.errors import DataError
-from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.files import atomic_path, read_json, write_json
 from krocktrav.nav.lattice import arc_length
 from krocktrav.nav.methods import TRIAL_KEYS
 from krocktrav.sim.runlog import RunLog, code_version

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from krocktrav.errors import KrockError
-from krocktrav.io import atomic_path
+from krocktrav.files import atomic_path
 from krocktrav.sim.runlog import RunLog, code_version
 from krocktrav.world.heightmap import Heightmap
 

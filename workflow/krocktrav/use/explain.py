@@ -25,7 +25,7 @@ import pandas as pd
 from krocktrav.data.dataset import PatchSet
 from krocktrav.errors import DataError
 from krocktrav.figures import pyplot, save_figure
-from krocktrav.io import read_json, read_parquet, write_parquet
+from krocktrav.files import read_json, read_parquet, write_parquet
 
 GROUPS = (
     "confident_traversable",

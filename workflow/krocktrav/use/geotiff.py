@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import atomic_path
+from krocktrav.files import atomic_path
 from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)

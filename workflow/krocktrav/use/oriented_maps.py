@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, read_npy, write_json, write_npy
+from krocktrav.files import read_json, read_npy, write_json, write_npy
 
 FILES = {"headings": "headings.npy", "min": "min.npy", "mean": "mean.npy"}
 SIDECAR = "travmap.json"

@@ -27,7 +27,7 @@ from krocktrav.data.advancement import advancement
 from krocktrav.data.patches import PatchGeometry, cut, threshold_m
 from krocktrav.errors import DataError
 from krocktrav.figures import pyplot, save_figure
-from krocktrav.io import atomic_path, read_parquet, write_json, write_parquet
+from krocktrav.files import atomic_path, read_parquet, write_json, write_parquet
 from krocktrav.sim.robot import tilt
 from krocktrav.world.heightmap import Heightmap
 

@@ -39,7 +39,7 @@ from krocktrav.data.patches import (
     touches_nodata,
 )
 from krocktrav.errors import DataError
-from krocktrav.io import read_json, write_json
+from krocktrav.files import read_json, write_json
 from krocktrav.use import oriented_maps
 from krocktrav.world.heightmap import Heightmap
 

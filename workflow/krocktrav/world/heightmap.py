@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from krocktrav.errors import DataError, MissingFileError
-from krocktrav.io import read_json, read_npy, write_json, write_npy
+from krocktrav.files import read_json, read_npy, write_json, write_npy
 
 # Generation refuses maps above this many samples (about 1.6 GB of float32 scratch space).
 MAX_GENERATED_SAMPLES = 50_000_000

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from krocktrav.errors import DataError
-from krocktrav.io import atomic_path
+from krocktrav.files import atomic_path
 from krocktrav.world.heightmap import Heightmap
 
 NODATA_BGR = (217, 89, 69)  # no-data cells in previews: one blue, outside the tint

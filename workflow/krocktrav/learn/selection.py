@@ -17,7 +17,7 @@ import numpy as np
 
 from krocktrav.config import configuration_key
 from krocktrav.errors import KrockError
-from krocktrav.io import atomic_path, read_json, write_json
+from krocktrav.files import atomic_path, read_json, write_json
 
 log = logging.getLogger(__name__)
 TOP = 3  # configurations reported with their spread

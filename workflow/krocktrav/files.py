@@ -146,7 +146,7 @@ def npy_checksum(path: str | os.PathLike) -> str:
         if not (trailer.startswith(NPY_TRAILER) and trailer.endswith(b"\n")):
             raise DataError(
                 f"{path}: no SHA-256 trailer (truncated, or not written by "
-                "krocktrav.io.write_npy); rerun the job that makes it"
+                "krocktrav.files.write_npy); rerun the job that makes it"
             )
         expected = trailer[len(NPY_TRAILER) : -1].decode("ascii", "replace")
         f.seek(0)
