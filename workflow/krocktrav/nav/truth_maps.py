@@ -24,20 +24,13 @@ log = logging.getLogger(__name__)
 
 def measure(cfg: dict, hm: Heightmap, threshold_m: float) -> OrientedMaps:
     """Coarse oriented maps of 0 / 1 (NaN unknown), one simulation per state."""
-    import pybullet
-    from pybullet_utils.bullet_client import BulletClient
-
     from krocktrav.sim import robot
-    from krocktrav.sim.simulate import malloc_for_big_allocations
-    from krocktrav.world.heightfield import add_heightfield_tiles
+    from krocktrav.sim.session import open_session
 
     sim, tc = cfg["simulation"], cfg["plan"]["truth"]
     window = cfg["advancement"]["window_s"]
-    malloc_for_big_allocations()
-    client = BulletClient(pybullet.DIRECT)
-    robot.configure_physics(client)
-    add_heightfield_tiles(client, hm)
-    krock = robot.Krock(client, cfg["robot"]["urdf"], cfg["robot"]["gait"])
+    session = open_session(hm, cfg["robot"])
+    client, krock = session.client, session.krock
     xmin, xmax, ymin, ymax = hm.bounds
     xs = np.arange(xmin, xmax + 1e-9, tc["stride_m"])
     ys = np.arange(ymin, ymax + 1e-9, tc["stride_m"])

@@ -310,26 +310,12 @@ class Simulator:
     """One PyBullet world with the map's terrain and Krock, for a job's walks."""
 
     def __init__(self, cfg: dict, hm: Heightmap):
-        import pybullet
-        from pybullet_utils.bullet_client import BulletClient
+        from krocktrav.sim.session import open_session
 
-        from krocktrav.sim import robot
-        from krocktrav.sim.simulate import malloc_for_big_allocations
-        from krocktrav.world.heightfield import add_heightfield_tiles
-
-        malloc_for_big_allocations()
         self.hm, self.cfg = hm, cfg
-        self.client = BulletClient(pybullet.DIRECT)
-        self.physics = robot.configure_physics(self.client)
-        add_heightfield_tiles(self.client, hm)
-        rcfg = cfg["robot"]
-        self.krock = robot.Krock(self.client, rcfg["urdf"], rcfg["gait"])
-        self.robot_meta = {
-            "urdf": rcfg["urdf"],
-            "gait": rcfg["gait"],
-            "geometry": robot.body_geometry(rcfg["urdf"]),
-            "joint_names": list(self.krock.joint_names),
-        }
+        session = open_session(hm, cfg["robot"])
+        self.client, self.krock, self.physics = session.client, session.krock, session.physics
+        self.robot_meta = session.robot_meta()
 
     def close(self) -> None:
         self.client.disconnect()

@@ -8,7 +8,6 @@ clock that lays the episodes end to end. See docs/formats.md for the file layout
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import zlib
 from dataclasses import asdict, dataclass
@@ -18,6 +17,7 @@ import numpy as np
 from krocktrav.errors import KrockError
 from krocktrav.files import atomic_path
 from krocktrav.sim.runlog import RunLog, code_version
+from krocktrav.sim.session import malloc_for_big_allocations, open_session
 from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)
@@ -124,17 +124,6 @@ def cell_poses(
     return base + jitter
 
 
-def malloc_for_big_allocations() -> None:
-    """Keep glibc from returning memory to the OS between PyBullet's large allocations:
-    building a heightfield shape page-faults and zeroes fresh memory (0.99 -> 0.69 s)."""
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        libc.mallopt(-3, 1 << 25)  # M_MMAP_THRESHOLD: 32 MiB, the largest glibc accepts
-        libc.mallopt(-1, 1 << 30)  # M_TRIM_THRESHOLD
-    except (OSError, AttributeError):  # not glibc: only slower
-        pass
-
-
 def run_job(
     cfg: dict,
     map_name: str,
@@ -147,23 +136,16 @@ def run_job(
 
     `spawn` is the map's spawn strategy (its spec's `spawn` field); None takes the config's
     `simulation.spawn`."""
-    import pybullet
-    from pybullet_utils.bullet_client import BulletClient
-
-    from krocktrav.sim import robot
-    from krocktrav.world.heightfield import add_heightfield
 
     malloc_for_big_allocations()
-    sim, rcfg = cfg["simulation"], cfg["robot"]
+    sim = cfg["simulation"]
     hm = Heightmap.load(heightmap_path, nodata=True)
     rng = job_rng(map_name, seed)
     spawn = spawn or sim["spawn"]
 
-    client = BulletClient(pybullet.DIRECT)
-    physics = robot.configure_physics(client)
-    add_heightfield(client, hm)
-    krock = robot.Krock(client, rcfg["urdf"], rcfg["gait"])
-    geometry = robot.body_geometry(rcfg["urdf"])
+    session = open_session(hm, cfg["robot"], tiles=False)
+    krock, robot_meta = session.krock, session.robot_meta()
+    geometry = robot_meta["geometry"]
 
     # A probe map (its sidecar lays out cells): each job walks every cell once, in shorter
     # episodes (config `probe`); any other map takes the configured spawn.
@@ -189,7 +171,6 @@ def run_job(
     episodes: list[Episode] = []
     with atomic_path(out_mcap) as tmp:
         runlog = RunLog(tmp)
-        names = list(krock.joint_names)
         xmin, xmax, ymin, ymax = hm.bounds
         margin, max_tilt = sim["edge_margin_m"], sim["max_tilt_rad"]
         for ep, (x, y, yaw) in enumerate(spawns):
@@ -238,16 +219,8 @@ def run_job(
                 "drop_height_m": sim["drop_height_m"],
             },
         )
-        meta(
-            "robot",
-            {
-                "urdf": rcfg["urdf"],
-                "gait": rcfg["gait"],
-                "geometry": geometry,
-                "joint_names": names,
-            },
-        )
-        meta("physics", physics)
+        meta("robot", robot_meta)
+        meta("physics", session.physics)
         meta("episodes", [asdict(e) for e in episodes])
         runlog.close()
-    client.disconnect()
+    session.close()

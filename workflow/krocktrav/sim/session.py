@@ -1,0 +1,63 @@
+"""One PyBullet world with a map's terrain and Krock with its gait: how every simulating
+job sets up (the campaign in sim.simulate, the walks of nav.walk, the dropped robot of
+nav.truth_maps), so that they simulate the same physics."""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from typing import Any
+
+from krocktrav.world.heightmap import Heightmap
+
+
+def malloc_for_big_allocations() -> None:
+    """Keep glibc from returning memory to the OS between PyBullet's large allocations:
+    building a heightfield shape page-faults and zeroes fresh memory (0.99 -> 0.69 s)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(-3, 1 << 25)  # M_MMAP_THRESHOLD: 32 MiB, the largest glibc accepts
+        libc.mallopt(-1, 1 << 30)  # M_TRIM_THRESHOLD
+    except (OSError, AttributeError):  # not glibc: only slower
+        pass
+
+
+@dataclass
+class Session:
+    """A BulletClient with gravity, timestep and solver set, the terrain, and Krock."""
+
+    client: Any
+    krock: Any  # krocktrav.sim.robot.Krock
+    physics: dict  # the settings, as run logs record them
+    robot_cfg: dict
+
+    def robot_meta(self) -> dict:
+        """The robot as run logs record it: URDF, gait, body geometry, joint names."""
+        from krocktrav.sim import robot
+
+        return {
+            "urdf": self.robot_cfg["urdf"],
+            "gait": self.robot_cfg["gait"],
+            "geometry": robot.body_geometry(self.robot_cfg["urdf"]),
+            "joint_names": list(self.krock.joint_names),
+        }
+
+    def close(self) -> None:
+        self.client.disconnect()
+
+
+def open_session(hm: Heightmap, robot_cfg: dict, tiles: bool = True) -> Session:
+    """The world of one job: `hm` as one heightfield, or as tiles (`tiles`, for maps of any
+    size), and the robot of the config's `robot` section."""
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
+
+    from krocktrav.sim import robot
+    from krocktrav.world.heightfield import add_heightfield, add_heightfield_tiles
+
+    malloc_for_big_allocations()
+    client = BulletClient(pybullet.DIRECT)
+    physics = robot.configure_physics(client)
+    (add_heightfield_tiles if tiles else add_heightfield)(client, hm)
+    krock = robot.Krock(client, robot_cfg["urdf"], robot_cfg["gait"])
+    return Session(client, krock, physics, robot_cfg)
