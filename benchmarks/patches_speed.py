@@ -3,7 +3,7 @@ straightforward per-patch numpy loop (patches.cut_loop), timed in the same run.
 
     .venv/bin/python benchmarks/patches_speed.py [--n 20000] [--loop-n 1000]
 
-Geometry: Krock's measured footprint (sim.robot.gait_footprint) and
+Geometry: Krock's measured footprint (sim.body.gait_footprint) and
 results/small/calibration.json when it exists (else the reference speed, 0.35 m/s over
 2 s), plus the prior thesis's 0.72 m
 behind / 0.84 m ahead for comparison. Map: 10 x 10 m at 2 cm, smooth random terrain;
@@ -68,7 +68,7 @@ def main() -> None:
     a = ap.parse_args()
     cv2.setNumThreads(1)
 
-    from krocktrav.sim.robot import gait_footprint
+    from krocktrav.sim.body import gait_footprint
 
     robot = gait_footprint()
     if CALIBRATION.exists():

@@ -24,7 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from krocktrav.data.patches import cut, geometry  # noqa: E402
-from krocktrav.sim.robot import body_geometry, gait_footprint  # noqa: E402
+from krocktrav.sim.body import body_geometry, gait_footprint  # noqa: E402
 from krocktrav.world.heightmap import Heightmap  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -88,12 +88,12 @@ def test_wheel_holds_schema_and_robot(tmp_path, installed_wheel):
 import krocktrav, pybullet
 from pybullet_utils.bullet_client import BulletClient
 from krocktrav import config
-from krocktrav.sim import robot
+from krocktrav.sim import body, robot
 assert "site-packages" in krocktrav.__file__ and "/workflow/" not in krocktrav.__file__
 cfg = config.validate({"maps": {"train": ["a"], "test": ["b"]}})
 c = BulletClient(pybullet.DIRECT)
 k = robot.Krock(c, cfg["robot"]["urdf"])
-print(krocktrav.__file__, len(k.joint_names), robot.body_geometry(cfg["robot"]["urdf"])["length_m"])
+print(krocktrav.__file__, len(k.joint_names), body.body_geometry(cfg["robot"]["urdf"])["length_m"])
 """
     out = subprocess.run([py, "-c", probe], cwd=work, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-3000:]

@@ -16,13 +16,12 @@ import pybullet
 import pytest
 from pybullet_utils.bullet_client import BulletClient
 
+from krocktrav.sim.body import body_geometry, gait_footprint
 from krocktrav.sim.robot import (
     GAITS,
     PHYSICS_DT,
     Krock,
-    body_geometry,
     configure_physics,
-    gait_footprint,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

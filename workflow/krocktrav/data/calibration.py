@@ -103,7 +103,7 @@ def calibrate(
 
     `footprint` overrides the one measured by driving the model (tests)."""
     if footprint is None:
-        from krocktrav.sim.robot import gait_footprint
+        from krocktrav.sim.body import gait_footprint
 
         footprint = gait_footprint(cfg["robot"]["urdf"], cfg["robot"]["gait"])
     df = pd.concat([read_parquet(p) for p in logs_parquets], ignore_index=True)

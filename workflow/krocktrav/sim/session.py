@@ -33,12 +33,12 @@ class Session:
 
     def robot_meta(self) -> dict:
         """The robot as run logs record it: URDF, gait, body geometry, joint names."""
-        from krocktrav.sim import robot
+        from krocktrav.sim import body
 
         return {
             "urdf": self.robot_cfg["urdf"],
             "gait": self.robot_cfg["gait"],
-            "geometry": robot.body_geometry(self.robot_cfg["urdf"]),
+            "geometry": body.body_geometry(self.robot_cfg["urdf"]),
             "joint_names": list(self.krock.joint_names),
         }
 
