@@ -25,7 +25,11 @@ class SpecContext:
     seed: int
     spec_path: Path
     axes: dict[str, str] = field(default_factory=dict)  # ramp axis of each parameter
-    extra: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)  # what a family reads: spec, base
+    # What a family returns beside the heights: records for the map's sidecar (an import's
+    # source, a probe map's cells) and an imported DEM's no-data mask.
+    meta: dict[str, Any] = field(default_factory=dict)
+    nodata: np.ndarray | None = None
 
     def rng(self, purpose: str) -> np.random.Generator:
         # One stream per purpose: changing one component's parameters leaves the others.

@@ -190,7 +190,7 @@ def import_heights(ctx: SpecContext) -> np.ndarray:
             f"{[dx, dy]} m/px (params.file_resolution_m x horizontal_scale) "
             f"give {size[0]:g} x {size[1]:g} m",
         )
-    spec["_import_meta"] = {
+    ctx.meta = {
         "source_file": str(path),
         "source_shape": [ny_f, nx_f],
         "source_resolution_m": list(native),
@@ -198,7 +198,7 @@ def import_heights(ctx: SpecContext) -> np.ndarray:
         "vertical_scale": p["vertical_scale"],
         "nodata_value": p["nodata"] if p["nodata"] is not None else file_nodata,
     }
-    spec["_nodata"] = nodata  # the mask travels with the spec, as the import meta does
+    ctx.nodata = nodata
     return h.astype(np.float32)
 
 

@@ -105,8 +105,7 @@ def _probe(ctx: SpecContext) -> np.ndarray:
     """The `probe` family's heights: each cell's obstacle in its lane, flat elsewhere."""
     p, res = ctx.params, ctx.res
     layout = probe_layout(ctx)
-    # Returned to the terrain stage, as the import family returns its file's metadata.
-    ctx.extra["spec"]["_cells"] = layout
+    ctx.meta = layout  # for the map's sidecar
     ny, nx = ctx.shape
     x = np.arange(nx, dtype=np.float64) * res
     y = np.arange(ny, dtype=np.float64) * res

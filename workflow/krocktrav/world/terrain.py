@@ -26,25 +26,27 @@ def _shape_of(spec: dict[str, Any]) -> tuple[int, int]:
     return (round(sy / res) + 1, round(sx / res) + 1)
 
 
-def _heights(spec: dict[str, Any], spec_path: Path) -> np.ndarray:
+def _heights(spec: dict[str, Any], spec_path: Path) -> tuple[np.ndarray, SpecContext]:
+    """The family's heights, and its context with what it returned beside them."""
     fam = FAMILIES[spec["family"]]
     extra: dict[str, Any] = {"spec": spec}
     if spec["family"] == "rocks" and spec["params"]["base"] is not None:
         b = spec["params"]["base"]
-        extra["base"] = _heights(b, b["_path"])
+        extra["base"] = _heights(b, b["_path"])[0]
     shape = _shape_of(spec) if spec["size_m"] is not None else (0, 0)
     axes = {k: (p.axis or "x") for k, p in fam.params.items()}
     ctx = SpecContext(
         shape, spec["resolution_m"], spec["params"], spec["seed"], spec_path, axes, extra
     )
-    return fam.func(ctx)
+    return fam.func(ctx), ctx
 
 
 def generate(spec_path: str | os.PathLike, height_scale: float = 1.0) -> Heightmap:
     """The map a spec defines, at one of its height scales; float32 metres, origin (0, 0)."""
     spec_path = Path(spec_path)
     spec = load_spec(spec_path)
-    heights = np.asarray(_heights(spec, spec_path), np.float32) * np.float32(height_scale)
+    heights, ctx = _heights(spec, spec_path)
+    heights = np.asarray(heights, np.float32) * np.float32(height_scale)
     if not np.isfinite(heights).all():
         bad = int((~np.isfinite(heights)).sum())
         fld = "params.file" if spec["family"] == "import" else "params"
@@ -56,17 +58,15 @@ def generate(spec_path: str | os.PathLike, height_scale: float = 1.0) -> Heightm
         "height_scale": float(height_scale),
         "params": {k: v for k, v in spec["params"].items() if k != "base"},
     }
-    if spec["family"] == "import":
-        meta.update(spec.get("_import_meta", {}))
-    if "_cells" in spec:  # a probe map: its cells' start poses, for the 'cells' spawn
-        if spec["height_scales"] != [1.0]:
-            raise SpecError.at(
-                spec_path, "height_scales", "a probe map's cells have known sizes: give none"
-            )
-        meta.update(spec["_cells"])
+    if spec["family"] == "probe" and spec["height_scales"] != [1.0]:
+        raise SpecError.at(
+            spec_path, "height_scales", "a probe map's cells have known sizes: give none"
+        )
+    # An import's source; a probe map's cells (start poses, for the 'cells' spawn).
+    meta.update(ctx.meta)
     if spec["description"]:
         meta["description"] = spec["description"]
-    return Heightmap(heights, spec["resolution_m"], (0.0, 0.0), meta, spec.pop("_nodata", None))
+    return Heightmap(heights, spec["resolution_m"], (0.0, 0.0), meta, ctx.nodata)
 
 
 # --------------------------------------------------------------------------- imports
