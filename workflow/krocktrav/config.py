@@ -309,10 +309,24 @@ def load(path: str | os.PathLike) -> dict:
     return validate(raw, str(path))
 
 
-# Grid axes in the order points are enumerated (the first varies slowest).
-GRID_AXES = ("model", "lr", "seed", "epochs", "tail_epochs", "batch_size", "weight_decay")
 # Training keys that are not hyperparameters of a model.
 _NOT_HYPERPARAMETERS = ("sweep", "threads", "device", "learning_curve")
+
+
+def grid_axes(schema: dict | None = None) -> tuple[str, ...]:
+    """The keys a sweep grid may list, in the order points are enumerated (the first
+    varies slowest): the schema's `train.sweep` items, in their order."""
+    train = (schema or _schema())["properties"]["train"]["properties"]
+    return tuple(train["sweep"]["items"]["properties"])
+
+
+def hyperparameters(schema: dict | None = None) -> tuple[str, ...]:
+    """The keys of one training configuration: the model and the schema's `train` keys
+    that are not about running the sweep (threads, device, the sweep, the learning curve)."""
+    train = (schema or _schema())["properties"]["train"]["properties"]
+    return ("model", *(k for k in train if k not in _NOT_HYPERPARAMETERS))
+
+
 # What the baseline's configuration is made of (it has no learning rate or epochs).
 _BASELINE_KEYS = ("model", "seed", "baseline")
 
@@ -331,9 +345,10 @@ def sweep_points(config: dict) -> list[dict]:
     import itertools
 
     base = {k: v for k, v in config["train"].items() if k not in _NOT_HYPERPARAMETERS}
+    order = grid_axes()
     points, seen = [], set()
     for grid in config["train"]["sweep"]:
-        axes = [a for a in GRID_AXES if a in grid]
+        axes = [a for a in order if a in grid]
         for values in itertools.product(*(grid[a] for a in axes)):
             point = _effective({**base, **dict(zip(axes, values, strict=True))})
             key = json.dumps(point, sort_keys=True)

@@ -25,21 +25,6 @@ from krocktrav.learn import baseline, metrics, models, predictor, temperature_sc
 
 log = logging.getLogger(__name__)
 
-# The keys of one training configuration (config.sweep_points gives them all).
-HYPERPARAMETERS = (
-    "model",
-    "epochs",
-    "tail_epochs",
-    "tail_lr_factor",
-    "batch_size",
-    "lr",
-    "weight_decay",
-    "seed",
-    "patience",
-    "augment",
-    "baseline",
-)
-
 
 def augment(x: np.ndarray, aug: dict, rng: np.random.Generator) -> np.ndarray:
     """A batch of (n, p, p) patches, augmented without looking at the labels."""
@@ -169,10 +154,15 @@ def fit_baseline(
 
 
 def check_hyperparameters(hp: dict) -> dict:
-    missing = [k for k in HYPERPARAMETERS if k not in hp]
+    """The configuration's hyperparameters (config.hyperparameters, from the schema), in
+    their order; a missing one is an error naming it."""
+    from krocktrav.config import hyperparameters
+
+    keys = hyperparameters()
+    missing = [k for k in keys if k not in hp]
     if missing:
         raise KrockError(f"train --hp: missing hyperparameters {missing}")
-    return {k: hp[k] for k in HYPERPARAMETERS}
+    return {k: hp[k] for k in keys}
 
 
 def train_model(
