@@ -1,11 +1,13 @@
 """Which package modules each CLI command runs: the `code` inputs of its workflow rule.
 
-Read from the source with `ast` (nothing is imported): the command's handler in cli.py,
-the package modules it imports, and everything those import in turn, module-level and
-inside functions (lazy imports included). Listing these files as a rule's inputs makes
-Snakemake rerun the rule when any of them changes (inputs are checksummed: touching a
-file is not editing it). cli.py itself is left out: it only parses arguments, and a
-changed command line is a changed shell command, which Snakemake tracks on its own.
+Read from the source with `ast` (nothing is imported): the command's handler in
+commands.py (cli.py says which handler runs which command), the package modules it
+imports, and everything those import in turn, module-level and inside functions (lazy
+imports included). Listing these files as a rule's inputs makes Snakemake rerun the rule
+when any of them changes (inputs are checksummed: touching a file is not editing it).
+cli.py and commands.py themselves are left out: they only parse arguments and hand them
+on, and a changed command line is a changed shell command, which Snakemake tracks on its
+own.
 """
 
 from __future__ import annotations
@@ -84,26 +86,30 @@ def _closure(module: str) -> frozenset[Path]:
         for imp in _file_imports(f):
             todo.extend(_with_parents(imp) - seen)
     files = {_module_file(n) for n in seen}
-    return frozenset(f for f in files if f is not None and f.name != "cli.py")
+    # The command line itself (see the module docstring) is never a rule's code input.
+    command_line = {ROOT / "cli.py", ROOT / "commands.py"}
+    return frozenset(f for f in files if f is not None and f not in command_line)
 
 
 @functools.cache
 def _handlers() -> dict[str, ast.FunctionDef]:
-    """CLI command name -> its handler function in cli.py, from `cmd("name", _handler, ...)`
-    (parsed once; callers only read the trees)."""
-    tree = ast.parse((ROOT / "cli.py").read_text())
-    funcs = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+    """CLI command name -> its handler function in commands.py, from cli.py's
+    `cmd("name", commands.handler, ...)` (parsed once; callers only read the trees)."""
+    handlers = ast.parse((ROOT / "commands.py").read_text())
+    funcs = {n.name: n for n in handlers.body if isinstance(n, ast.FunctionDef)}
     out = {}
-    for node in ast.walk(tree):
+    for node in ast.walk(ast.parse((ROOT / "cli.py").read_text())):
         if (
             isinstance(node, ast.Call)
             and isinstance(node.func, ast.Name)
             and node.func.id == "cmd"
             and len(node.args) >= 2
             and isinstance(node.args[0], ast.Constant)
-            and isinstance(node.args[1], ast.Name)
+            and isinstance(node.args[1], ast.Attribute)
+            and isinstance(node.args[1].value, ast.Name)
+            and node.args[1].value.id == "commands"
         ):
-            out[node.args[0].value] = funcs[node.args[1].id]
+            out[node.args[0].value] = funcs[node.args[1].attr]
     return out
 
 
