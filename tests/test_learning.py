@@ -56,7 +56,6 @@ def test_roles_keep_test_maps_out_of_training():
 def test_schema_model_names_equal_the_registry():
     schema = yaml.safe_load(kconfig.SCHEMA.read_text())
     assert set(schema["$defs"]["model"]["enum"]) == set(models.REGISTRY) | {baseline.NAME}
-    grid = schema["properties"]["train"]["properties"]["sweep"]["items"]["properties"]
     assert kconfig.grid_axes()[:3] == ("model", "lr", "seed")  # as the schema says: slowest
     assert set(kconfig.grid_axes()) < set(kconfig.hyperparameters())
 
