@@ -20,9 +20,10 @@ from krocktrav import config
 from krocktrav.data.poses import read_mcap
 from krocktrav.errors import DataError
 from krocktrav.files import read_json, write_json
-from krocktrav.nav import lattice, navigate, tune
+from krocktrav.nav import navigate, planner, tune
 from krocktrav.nav.bench import feasibility, make_pairs, reliability, summarise
-from krocktrav.nav.lattice import Planner, SuccessModel, build_lattice, plan_path
+from krocktrav.nav.lattice import build_lattice, plan_path
+from krocktrav.nav.planner import Planner, SuccessModel
 from krocktrav.nav.record import log_summary_to_mlflow
 from krocktrav.nav.terrain_cost import terrain_maps, terrain_probability
 from krocktrav.nav.truth_maps import measure, to_grid
@@ -546,10 +547,10 @@ def test_a_plan_predicted_to_fail_is_refused_with_its_reason(gap_world):
             }
         }
     }
-    auto = lattice.planner_for(_cfg(), "network", maps, tuning)
+    auto = planner.planner_for(_cfg(), "network", maps, tuning)
     assert auto.min_success == 0.7 and auto.cfg["cost"]["failure_m"] == 10.0
     assert auto.success == SuccessModel(0.5, 2.0)
-    fixed = lattice.planner_for(_cfg(min_success=0.2), "network", maps, tuning)
+    fixed = planner.planner_for(_cfg(min_success=0.2), "network", maps, tuning)
     assert fixed.min_success == 0.2
 
 

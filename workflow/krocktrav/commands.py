@@ -255,9 +255,9 @@ def truth_maps(a):
 
 def plan(a):
     from krocktrav import config
-    from krocktrav.nav import lattice
+    from krocktrav.nav import planner as planning
 
-    lattice.run(
+    planning.run(
         config.load(a.config),
         map_name=a.map,
         method=a.method,

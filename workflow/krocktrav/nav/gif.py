@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from krocktrav.files import read_json
-from krocktrav.nav import lattice
+from krocktrav.nav import planner as planning
 from krocktrav.nav.methods import METHODS, maps_kind
 from krocktrav.sim.render import GIF_SPEEDUP, HEIGHT, WIDTH, snapshot, terrain_view
 from krocktrav.sim.robot import Krock, configure_physics, resolve_urdf
@@ -63,7 +63,7 @@ def render_trial(
     if METHODS.get(plans["method"], (None, False))[1] and maps_npy and maps_info:
         tuning = read_json(tuning_path) if tuning_path else None
         maps = oriented_maps.load(maps_npy, maps_info)
-        planner = lattice.planner_for(cfg, maps_kind(plans["method"]), maps, tuning)
+        planner = planning.planner_for(cfg, maps_kind(plans["method"]), maps, tuning)
         replan = walk.replanner(planner, pr, [])
     path = np.array(pr["waypoints"])[:, :2]
     phys = BulletClient(pybullet.DIRECT)

@@ -22,7 +22,7 @@ from dataclasses import asdict
 
 from krocktrav.errors import DataError
 from krocktrav.files import atomic_path, read_json, write_json
-from krocktrav.nav import lattice
+from krocktrav.nav import planner as planning
 from krocktrav.nav.methods import METHODS, TUNED
 from krocktrav.nav.walk import Simulator, walk_pairs, write_runlog_meta
 from krocktrav.sim.runlog import RunLog
@@ -53,9 +53,9 @@ def run(
     tune: bool = False,
 ) -> dict:
     """Plan and walk one (map, method); write plans.json, trials.mcap and trials.json."""
-    kind, maps = lattice.method_maps("navigate", method, maps_npy, maps_info)
+    kind, maps = planning.method_maps("navigate", method, maps_npy, maps_info)
     closed = METHODS[method][1] and not tune
-    pairs_file = lattice.read_pairs(pairs_path)
+    pairs_file = planning.read_pairs(pairs_path)
     tuning = read_json(tuning_path) if tuning_path and not tune else None
     if kind in TUNED and not tune and tuning is None and cfg["plan"]["min_success"] == "auto":
         raise DataError(
@@ -69,12 +69,12 @@ def run(
         for v, cost in enumerate(variants(cfg, tune)):
             vcfg = {**cfg, "plan": {**cfg["plan"], "cost": {**cfg["plan"]["cost"], **cost}}}
             if tune:  # walk everything: the success model and threshold come from these
-                planner = lattice.planner_for(vcfg, kind, maps, None)
+                planner = planning.planner_for(vcfg, kind, maps, None)
                 planner.min_success = 0.0
             else:
-                planner = lattice.planner_for(vcfg, kind, maps, tuning)
-            planned = lattice.plan_all(planner, method, pairs_file["pairs"])
-            rec = lattice.plan_record(
+                planner = planning.planner_for(vcfg, kind, maps, tuning)
+            planned = planning.plan_all(planner, method, pairs_file["pairs"])
+            rec = planning.plan_record(
                 planner, map_name, method, pairs_file.get("seed"), maps_npy, maps, planned
             )
             plans.append({"variant": v, "cost_variant": cost, **rec})

@@ -16,8 +16,8 @@ import numpy as np
 from krocktrav.errors import DataError
 from krocktrav.files import read_json, write_json
 from krocktrav.nav.bench import reliability
-from krocktrav.nav.lattice import SuccessModel
 from krocktrav.nav.methods import maps_kind
+from krocktrav.nav.planner import SuccessModel
 
 # Where no tuning walk exists (training maps without pairs): say so, refuse below even odds.
 DEFAULT_MIN_SUCCESS = 0.5

@@ -333,7 +333,7 @@ def walk_pairs(
     variant: int = 0,
     first_episode: int = 0,
 ) -> list[Trial]:
-    """Walk the planned pairs (plan records of nav.lattice.plan_all) in `sim`, logging to
+    """Walk the planned pairs (plan records of nav.planner.plan_all) in `sim`, logging to
     `runlog`. `closed`: replan with `planner` every plan.replan_s from the robot's pose;
     `walk_refused`: walk refused plans too (their outcome stays `refused`)."""
     scfg = cfg["simulation"]
