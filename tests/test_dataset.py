@@ -13,7 +13,8 @@ from PIL import Image
 # The calibration the patch tests use (a footprint and steady windows like the study's).
 from test_patches import CAL
 
-from krocktrav.data.dataset import PatchSet, build, build_test_set, card, roles
+from krocktrav.data.dataset import PatchSet, build, build_test_set, roles
+from krocktrav.data.dataset_card import card
 from krocktrav.data.patches import run
 from krocktrav.files import write_json, write_parquet
 from krocktrav.world.heightmap import Heightmap

@@ -240,7 +240,7 @@ def _patch_folder(tmp_path, hm, name="dem"):
 
 
 def test_patches_touching_nodata_are_flagged_and_left_out_of_every_split(tmp_path):
-    from krocktrav.data import dataset, patches
+    from krocktrav.data import dataset, dataset_card, patches
 
     _png(tmp_path, shape=(260, 300))
     hm = terrain.generate(_spec(tmp_path))
@@ -271,7 +271,7 @@ def test_patches_touching_nodata_are_flagged_and_left_out_of_every_split(tmp_pat
     test = pd.read_parquet(tmp_path / "ds" / "test_dem.parquet")
     assert len(test) == (~flags).sum()
     assert np.array_equal(test["index"], np.flatnonzero(~flags))  # rows still find their patch
-    card = dataset.card(
+    card = dataset_card.card(
         cfg,
         [str(tmp_path / "ds" / f"{s}.parquet") for s in ("train", "validation", "test_dem")],
         [str(folder)],

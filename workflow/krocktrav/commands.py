@@ -95,10 +95,10 @@ def test_set(a):
 
 def dataset_card(a):
     from krocktrav import config
-    from krocktrav.data import dataset
+    from krocktrav.data import dataset_card
 
     cfg = config.load(a.config)
-    dataset.card(cfg, a.splits, a.patches, a.out_dir)
+    dataset_card.card(cfg, a.splits, a.patches, a.out_dir)
 
 
 def mlflow_init(a):
