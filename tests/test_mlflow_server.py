@@ -127,6 +127,8 @@ def test_two_training_jobs_at_once_log_to_one_server(server, tmp_path):
                     f"p{point}",
                     "--threads",
                     "1",
+                    "--config",
+                    json.dumps({"train": {"device": base["train"]["device"]}}),
                     "--train",
                     str(dataset / "train.parquet"),
                     "--validation",

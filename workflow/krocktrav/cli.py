@@ -39,7 +39,7 @@ def parser() -> argparse.ArgumentParser:
 
     s = cmd("render-robot", commands.render_robot, "render Krock walking to PNG frames and a GIF")
     s.add_argument("--urdf", default="robots/krock/krock.urdf")
-    s.add_argument("--gait", default="normal")
+    s.add_argument("--config", required=True, help="JSON or YAML: robot.gait")
     s.add_argument("--seconds", type=float, default=4.0)
     s.add_argument("--fps", type=float, default=10.0)
     s.add_argument("--out-dir", required=True)
@@ -76,7 +76,7 @@ def parser() -> argparse.ArgumentParser:
     s = cmd("trajectories", commands.trajectories, "paths over a map coloured by advancement")
     s.add_argument("--heightmap", required=True)
     s.add_argument("--advancement", nargs="+", required=True)
-    s.add_argument("--window-s", type=float, default=None)
+    s.add_argument("--config", required=True, help="JSON or YAML: advancement.window_s")
     s.add_argument("--out", required=True)
 
     s = cmd("calibrate", commands.calibrate, "flat-ground advancement per window")
@@ -123,9 +123,10 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--selected", help="selected.json: train its hyperparameters instead")
     s.add_argument("--name", required=True, help="the model's name: p<i> or lc<percent>")
     s.add_argument("--fraction", type=float, default=1.0, help="share of training runs kept")
-    s.add_argument("--fraction-seed", type=int, default=0, help="seeds which runs are kept")
+    s.add_argument(
+        "--config", required=True, help="JSON or YAML: train.device, train.learning_curve.seed"
+    )
     s.add_argument("--threads", type=int, default=2)
-    s.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     s.add_argument("--train", required=True, help="train.parquet")
     s.add_argument("--validation", required=True, help="validation.parquet")
     s.add_argument("--patches", nargs="+", required=True, help="patch folders of their maps")
@@ -143,14 +144,16 @@ def parser() -> argparse.ArgumentParser:
 
     s = cmd("evaluate", commands.evaluate, "evaluate every model of the study on one test map")
     s.add_argument("--threads", type=int, default=2)
-    s.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    s.add_argument(
+        "--config",
+        required=True,
+        help="JSON or YAML: train.device, evaluation.bootstrap, evaluation.threshold",
+    )
     s.add_argument("--selected", required=True, help="selected.json")
     s.add_argument("--models", nargs="+", required=True, help="model files (models/<name>/)")
     s.add_argument("--test", required=True, help="test_<map>.parquet")
     s.add_argument("--patches", required=True, help="the map's patch folder")
     s.add_argument("--study", required=True)
-    s.add_argument("--bootstrap", type=int, default=1000, help="resamples of runs")
-    s.add_argument("--threshold", type=float, default=0.5)
     s.add_argument("--out", required=True, help="<map>.json")
     s.add_argument("--predictions", required=True, help="<map>.predictions.parquet")
     s.add_argument("--bootstrap-out", required=True, help="<map>.bootstrap.parquet")
@@ -169,6 +172,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--heightmap", help="terrain/<map>.npy (with its .json) or a GeoTIFF DEM")
     s.add_argument("--model", help="a model file (model.pt); default: the shipped one-pass net")
     s.add_argument("--out-dir", help="folder for the maps and pictures (default <name>_travmap)")
+    s.add_argument("--config", help="JSON or YAML: travmap.headings, travmap.stride_px")
     s.add_argument("--headings", type=int, help="number of headings (default: the config's)")
     s.add_argument("--stride-px", type=int, help="grid step in map samples (the config's)")
     s.add_argument("--geometry", help="patch geometry.json the model must agree with")

@@ -24,9 +24,11 @@ def contact_sheet(a):
 
 
 def render_robot(a):
+    from krocktrav import config
     from krocktrav.sim import render
 
-    render.render_walk(a.urdf, a.gait, a.seconds, a.out_dir, a.fps)
+    gait = config.load(a.config)["robot"]["gait"]
+    render.render_walk(a.urdf, gait, a.seconds, a.out_dir, a.fps)
 
 
 def simulate(a):
@@ -58,9 +60,11 @@ def drops_summary(a):
 
 
 def trajectories(a):
+    from krocktrav import config
     from krocktrav.data import trajectories
 
-    trajectories.trajectories(a.heightmap, a.advancement, a.out, a.window_s)
+    window_s = config.load(a.config)["advancement"]["window_s"]
+    trajectories.trajectories(a.heightmap, a.advancement, a.out, window_s)
 
 
 def calibrate(a):
@@ -112,6 +116,7 @@ def mlflow_init(a):
 def train(a):
     import json
 
+    from krocktrav import config
     from krocktrav.errors import KrockError
     from krocktrav.files import read_json
     from krocktrav.learn import train
@@ -119,11 +124,12 @@ def train(a):
     if (a.hp is None) == (a.selected is None):
         raise KrockError("give one of --hp and --selected")
     hp = json.loads(a.hp) if a.hp else read_json(a.selected)["hyperparameters"]
+    cfg = config.load(a.config)["train"]
     train.run(
         hp,
         a.name,
         a.threads,
-        a.device,
+        cfg["device"],
         a.train,
         a.validation,
         a.patches,
@@ -131,7 +137,7 @@ def train(a):
         a.study,
         a.out_dir,
         fraction=a.fraction,
-        fraction_seed=a.fraction_seed,
+        fraction_seed=cfg["learning_curve"]["seed"],  # used where fraction < 1 only
         role="learning-curve" if a.selected else "sweep-point",
     )
 
@@ -143,18 +149,20 @@ def select(a):
 
 
 def evaluate(a):
+    from krocktrav import config
     from krocktrav.learn import evaluate
 
+    cfg = config.load(a.config)
     evaluate.run(
         threads=a.threads,
-        device=a.device,
+        device=cfg["train"]["device"],
         selected_json=a.selected,
         model_files=a.models,
         test_parquet=a.test,
         patch_dir=a.patches,
         study_json=a.study,
-        n_boot=a.bootstrap,
-        threshold=a.threshold,
+        n_boot=cfg["evaluation"]["bootstrap"],
+        threshold=cfg["evaluation"]["threshold"],
         out_json=a.out,
         out_predictions=a.predictions,
         out_bootstrap=a.bootstrap_out,
@@ -169,6 +177,7 @@ def evaluation_summary(a):
 
 
 def travmap(a):
+    from krocktrav import config
     from krocktrav.errors import KrockError
     from krocktrav.use import travmap
 
@@ -176,12 +185,14 @@ def travmap(a):
         raise KrockError("give the heightmap or DEM once: as the argument or --heightmap")
     path = a.dem or a.heightmap
     out_dir = a.out_dir or travmap.default_out_dir(path)
+    # A flag wins over the config; neither: travmap.run takes the schema's defaults.
+    tcfg = config.load(a.config)["travmap"] if a.config else {}
     info = travmap.run(
         path,
         model_path=a.model,
         out_dir=out_dir,
-        n_headings=a.headings,
-        stride_px=a.stride_px,
+        n_headings=a.headings if a.headings is not None else tcfg.get("headings"),
+        stride_px=a.stride_px if a.stride_px is not None else tcfg.get("stride_px"),
         geometry_json=a.geometry,
         run_info_json=a.run_info,
         method=a.method,

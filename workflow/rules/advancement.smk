@@ -82,7 +82,7 @@ rule trajectories:
     conda:
         "../../envs/data.yaml"
     params:
-        window=config["advancement"]["window_s"],
+        cfg=cfg("advancement"),
     shell:
         "krocktrav trajectories --heightmap {input.heights:q} --advancement {input.advancement:q}"
-        " --window-s {params.window} --out {output:q} > {log:q} 2>&1"
+        " --config {params.cfg} --out {output:q} > {log:q} 2>&1"

@@ -109,6 +109,13 @@ def cfg(*sections):
     return shlex.quote(json.dumps({s: config[s] for s in sections}, sort_keys=True))
 
 
+def cfg_keys(keys):
+    """Only the named keys of config sections ({section: [key, ...]}), as one shell-quoted
+    JSON argument: a job reruns when one of them changes, and no other."""
+    obj = {sec: {k: config[sec][k] for k in ks} for sec, ks in keys.items()}
+    return shlex.quote(json.dumps(obj, sort_keys=True))
+
+
 def spec(wildcards):
     return str(MAPS[wildcards.map].spec_path)
 

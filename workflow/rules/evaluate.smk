@@ -36,15 +36,12 @@ rule evaluate:
         mem_mb=3000,
     params:
         dir=lambda w, input: os.path.dirname(input.patches[0]),
-        n_boot=config["evaluation"]["bootstrap"],
-        threshold=config["evaluation"]["threshold"],
-        device=config["train"]["device"],
+        cfg=cfg_keys({"evaluation": ["bootstrap", "threshold"], "train": ["device"]}),
         malloc=TORCH_ENV,
     shell:
-        "{params.malloc} krocktrav evaluate --threads {threads} --device {params.device}"
+        "{params.malloc} krocktrav evaluate --threads {threads} --config {params.cfg}"
         " --selected {input.selected:q} --models {input.models:q} --test {input.test:q}"
-        " --patches {params.dir:q} --study {input.study:q} --bootstrap {params.n_boot}"
-        " --threshold {params.threshold} --out {output.metrics:q}"
+        " --patches {params.dir:q} --study {input.study:q} --out {output.metrics:q}"
         " --predictions {output.predictions:q} --bootstrap-out {output.bootstrap:q}"
         " --figure {output.figure:q} > {log:q} 2>&1"
 

@@ -23,7 +23,7 @@ rule robot_walk:
     conda:
         "../../envs/explain.yaml"
     params:
-        gait=config["robot"]["gait"],
+        cfg=cfg_keys({"robot": ["gait"]}),
     shell:
-        "krocktrav render-robot --urdf {input.urdf:q} --gait {params.gait} --seconds 4"
+        "krocktrav render-robot --urdf {input.urdf:q} --config {params.cfg} --seconds 4"
         " --fps 10 --out-dir {output:q} > {log:q} 2>&1"

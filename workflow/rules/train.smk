@@ -61,11 +61,11 @@ rule train:
         ),
         dirs=lambda w, input: patch_dirs(input.patches),
         out_dir=lambda w, output: os.path.dirname(output.model),
-        device=config["train"]["device"],
+        cfg=cfg_keys({"train": ["device"]}),
         malloc=TORCH_ENV,
     shell:
         "{params.malloc} krocktrav train --hp {params.hp} --name p{wildcards.point}"
-        " --threads {threads} --device {params.device}"
+        " --threads {threads} --config {params.cfg}"
         " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
         " --geometry {input.train_geometry:q}"
         " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"
@@ -132,15 +132,25 @@ rule learning_curve:
         runtime=120,
     params:
         fraction=lambda w: LC[f"lc{w.pct}"],
-        seed=config["train"]["learning_curve"]["seed"],
         dirs=lambda w, input: patch_dirs(input.patches),
         out_dir=lambda w, output: os.path.dirname(output.model),
-        device=config["train"]["device"],
+        cfg=shlex.quote(
+            json.dumps(
+                {
+                    "train": {
+                        "device": config["train"]["device"],
+                        "learning_curve": {
+                            "seed": config["train"]["learning_curve"]["seed"]
+                        },
+                    }
+                },
+                sort_keys=True,
+            )
+        ),
         malloc=TORCH_ENV,
     shell:
         "{params.malloc} krocktrav train --selected {input.selected:q} --name lc{wildcards.pct}"
-        " --fraction {params.fraction} --fraction-seed {params.seed}"
-        " --threads {threads} --device {params.device}"
+        " --fraction {params.fraction} --threads {threads} --config {params.cfg}"
         " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
         " --geometry {input.train_geometry:q}"
         " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"

@@ -45,13 +45,12 @@ rule travmap:
     resources:
         mem_mb=3000,
     params:
-        headings=config["travmap"]["headings"],
-        stride=config["travmap"]["stride_px"],
+        cfg=cfg_keys({"travmap": ["headings", "stride_px"]}),
         geometry=lambda w, input: [f"--geometry={f}" for f in input.geometry],
         run_info=lambda w, input: [f"--run-info={f}" for f in input.run_info],
         out_dir=lambda w, output: os.path.dirname(output.sidecar),
         malloc=TORCH_ENV,
     shell:
         "{params.malloc} krocktrav travmap --heightmap {input.heights:q} --model {input.model:q}"
-        " --headings {params.headings} --stride-px {params.stride} {params.geometry:q}"
+        " --config {params.cfg} {params.geometry:q}"
         " {params.run_info:q} --threads {threads} --out-dir {params.out_dir:q} > {log:q} 2>&1"
