@@ -43,6 +43,14 @@ def _chromium() -> str | None:
     return None
 
 
+def _browser():
+    """Debian's Chromium and Playwright's sync API; the test skips, saying why, without."""
+    chromium = _chromium()
+    if chromium is None:
+        pytest.skip("no Chromium on this machine (Debian: apt-get install chromium; .ci/run does)")
+    return chromium, pytest.importorskip("playwright.sync_api").sync_playwright
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -90,10 +98,7 @@ def ui(small_study, tmp_path):
 
 
 def test_mlflow_ui_shows_study_sweep_and_test_metrics(small_study, ui, tmp_path):
-    chromium = _chromium()
-    if chromium is None:
-        pytest.skip("no Chromium on this machine (Debian: apt-get install chromium; .ci/run does)")
-    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    chromium, sync_playwright = _browser()
     import mlflow
 
     res = small_study / "results/small"
@@ -149,10 +154,7 @@ def test_mlflow_ui_model_page_and_model_training_view(small_study, ui):
     model-training view; and the view as README.md describes it (MLflow 3.18's own
     behaviour, mlflow/mlflow#24498): a link's `workflowType` holds for that page only,
     the sidebar's "Model training" switch holds while one browses."""
-    chromium = _chromium()
-    if chromium is None:
-        pytest.skip("no Chromium on this machine (Debian: apt-get install chromium; .ci/run does)")
-    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    chromium, sync_playwright = _browser()
     import mlflow
 
     res = small_study / "results/small"
@@ -163,7 +165,7 @@ def test_mlflow_ui_model_page_and_model_training_view(small_study, ui):
     model = mlflow.get_logged_model(selected["model_id"])
     assert model.name == f"{point}-{selected['configuration']['model']}"
     kept = mlflow.get_run(model.source_run_id).data.metrics
-    # The kept epoch is not the first (otherwise the check below could not tell them apart).
+    # The first epoch's score, which the page must not show where it differs from the kept.
     first = mlflow.MlflowClient().get_metric_history(model.source_run_id, "val_auc")[0].value
     exp = f"{ui}/#/experiments/{study['experiment_id']}"
     with sync_playwright() as p:
