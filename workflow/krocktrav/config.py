@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import os
@@ -313,17 +314,20 @@ def load(path: str | os.PathLike) -> dict:
 _NOT_HYPERPARAMETERS = ("sweep", "threads", "device", "learning_curve")
 
 
-def grid_axes(schema: dict | None = None) -> tuple[str, ...]:
+# Cached: sweep_points runs once per training job's params, and the schema is fixed.
+@functools.cache
+def grid_axes() -> tuple[str, ...]:
     """The keys a sweep grid may list, in the order points are enumerated (the first
     varies slowest): the schema's `train.sweep` items, in their order."""
-    train = (schema or _schema())["properties"]["train"]["properties"]
+    train = _schema()["properties"]["train"]["properties"]
     return tuple(train["sweep"]["items"]["properties"])
 
 
-def hyperparameters(schema: dict | None = None) -> tuple[str, ...]:
+@functools.cache
+def hyperparameters() -> tuple[str, ...]:
     """The keys of one training configuration: the model and the schema's `train` keys
     that are not about running the sweep (threads, device, the sweep, the learning curve)."""
-    train = (schema or _schema())["properties"]["train"]["properties"]
+    train = _schema()["properties"]["train"]["properties"]
     return ("model", *(k for k in train if k not in _NOT_HYPERPARAMETERS))
 
 

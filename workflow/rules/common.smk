@@ -110,9 +110,19 @@ def cfg(*sections):
 
 
 def cfg_keys(keys):
-    """Only the named keys of config sections ({section: [key, ...]}), as one shell-quoted
-    JSON argument: a job reruns when one of them changes, and no other."""
-    obj = {sec: {k: config[sec][k] for k in ks} for sec, ks in keys.items()}
+    """Only the named keys of config sections ({section: [key, ...]}, a key may be dotted:
+    "learning_curve.seed"), as one shell-quoted JSON argument: a job reruns when one of
+    them changes, and no other."""
+    obj = {}
+    for sec, ks in keys.items():
+        for k in ks:
+            path = [sec, *k.split(".")]
+            value, node = config, obj
+            for part in path:
+                value = value[part]
+            for part in path[:-1]:
+                node = node.setdefault(part, {})
+            node[path[-1]] = value
     return shlex.quote(json.dumps(obj, sort_keys=True))
 
 

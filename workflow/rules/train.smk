@@ -134,19 +134,7 @@ rule learning_curve:
         fraction=lambda w: LC[f"lc{w.pct}"],
         dirs=lambda w, input: patch_dirs(input.patches),
         out_dir=lambda w, output: os.path.dirname(output.model),
-        cfg=shlex.quote(
-            json.dumps(
-                {
-                    "train": {
-                        "device": config["train"]["device"],
-                        "learning_curve": {
-                            "seed": config["train"]["learning_curve"]["seed"]
-                        },
-                    }
-                },
-                sort_keys=True,
-            )
-        ),
+        cfg=cfg_keys({"train": ["device", "learning_curve.seed"]}),
         malloc=TORCH_ENV,
     shell:
         "{params.malloc} krocktrav train --selected {input.selected:q} --name lc{wildcards.pct}"
