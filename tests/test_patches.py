@@ -148,6 +148,13 @@ def test_subsample_keeps_one_pose_per_period_of_simulated_time():
     assert len(out) == 2 * 50
     assert np.allclose(np.diff(out["t"][:50]), 0.1)
     assert len(subsample(df, 100.0)) == len(df)  # above the pose rate: every pose
+    # Cleaning dropped each episode's ramp-in: sampling starts at its first clean pose
+    # (2.36 s and 2.5 s), not at the next multiple of the period (2.4 s, 2.5 s).
+    clean = df[df["t"] >= np.where(df["episode"] == 0, 2.36 - 1e-9, 2.5 - 1e-9)]
+    out = subsample(clean, 2.5)
+    for ep, first in [(0, 2.36), (1, 2.5)]:
+        ts = out.loc[out["episode"] == ep, "t"].to_numpy()
+        assert ts[0] == pytest.approx(first) and np.allclose(np.diff(ts), 0.4)
 
 
 def test_threshold_default_from_calibration_and_override():

@@ -152,12 +152,28 @@ def test_spawns_keep_the_margin_and_yaw_is_independent_of_position():
     assert yaw.min() < -3.0 and yaw.max() > 3.0
 
 
-def test_flat_spawns_avoid_obstacles():
+def test_flat_spawns_keep_the_whole_body_off_obstacles():
     h = np.zeros((200, 300), np.float32)
     h[:, :150] = np.random.default_rng(0).uniform(0, 0.2, (200, 150))  # rough left half
     hm = Heightmap(h, 0.02, (0.0, 0.0))
-    poses = spawn_poses(job_rng("m", 1), hm, 200, 0.44, "flat", footprint_m=0.5)
-    assert (poses[:, 0] > 3.0 + 0.2).all()
+    box = (0.5, 0.1, 0.2)  # long behind the pose, short ahead: the check must turn with yaw
+    poses = spawn_poses(job_rng("m", 1), hm, 200, 0.44, "flat", body_box_m=box)
+    x, y, yaw = poses.T
+    # The body rectangle's corners, turned to each yaw, all lie on the flat right half.
+    for u, v in [(-0.5, -0.2), (-0.5, 0.2), (0.1, -0.2), (0.1, 0.2)]:
+        assert (x + np.cos(yaw) * u - np.sin(yaw) * v > 3.0 - 0.02).all()
+    # Poses facing the rough half (hind end on the flat side) come closer to it than poses
+    # facing away: a disc around the pose could not tell them apart.
+    facing = np.cos(yaw) < -0.9
+    away = np.cos(yaw) > 0.9
+    assert facing.sum() > 10 and away.sum() > 10
+    assert x[facing].min() < 3.3 < x[away].min()
+    assert np.array_equal(
+        poses, spawn_poses(job_rng("m", 1), hm, 200, 0.44, "flat", body_box_m=box)
+    )
+    rough = Heightmap(np.random.default_rng(0).uniform(0, 0.2, (200, 300)).astype(np.float32), 0.02)
+    with pytest.raises(KrockError, match="finds 0 of 5 poses .* under the body"):
+        spawn_poses(job_rng("m", 1), rough, 5, 0.44, "flat", body_box_m=box)
 
 
 def test_the_map_spawn_strategy_overrides_the_config(cfg, tmp_path):
@@ -178,6 +194,6 @@ def test_the_map_spawn_strategy_overrides_the_config(cfg, tmp_path):
     Heightmap(rng.uniform(0, 0.15, (151, 201)), 0.02, meta={"spec": "maps/holes.yaml"}).save(
         tmp_path / "rough.npy"
     )
-    with pytest.raises(KrockError, match=r"maps/holes.yaml: spawn 'flat' finds no flat.*random"):
+    with pytest.raises(KrockError, match=r"maps/holes.yaml: spawn 'flat' finds 0 of 3 poses.*under the body.*random"):
         run_job(one, "rough", str(tmp_path / "rough.npy"), 0, str(tmp_path / "b.mcap"), "flat")
     assert not (tmp_path / "b.mcap").exists()

@@ -239,15 +239,20 @@ def cut_loop(hm: Heightmap, x, y, yaw, geo: PatchGeometry, fill_m: float = 0.0) 
 
 
 def subsample(df: pd.DataFrame, rate_hz: float) -> pd.DataFrame:
-    """Keep the first pose of every 1 / rate_hz simulated seconds of each episode.
+    """Keep the first pose of every 1 / rate_hz simulated seconds of each episode, counted
+    from the episode's first clean pose (its steady start: cleaning drops the ramp-in).
 
     Consecutive 50 Hz poses see nearly the same patch and label; keeping fewer makes the
-    samples closer to independent. A rate at or above the pose rate keeps every pose.
+    samples closer to independent. Bins counted from t = 0 put the first sample wherever
+    the steady start falls in its bin, often a pose or two before the next bin's. A rate
+    at or above the pose rate keeps every pose.
     """
     if not rate_hz > 0:
         raise DataError(f"patches.rate_hz must be > 0, got {rate_hz}")
-    bins = np.floor(df["t"].to_numpy() * rate_hz + 1e-9).astype(np.int64)
     keys = [k for k in ("map", "seed", "episode") if k in df.columns]
+    t = df["t"].to_numpy()
+    t0 = df.groupby(keys)["t"].transform("min").to_numpy() if keys else t.min(initial=0.0)
+    bins = np.floor((t - t0) * rate_hz + 1e-9).astype(np.int64)
     first = ~pd.DataFrame({**{k: df[k].to_numpy() for k in keys}, "bin": bins}).duplicated()
     return df[first.to_numpy()].reset_index(drop=True)
 

@@ -37,6 +37,9 @@ def body_geometry(urdf_path: str | Path = DEFAULT_URDF) -> dict:
         names = {c.getJointInfo(body, j)[12].decode(): j for j in range(c.getNumJoints(body))}
         names[c.getBodyInfo(body)[0].decode()] = -1
         boxes = {n: c.getAABB(body, names[n]) for n in BODY_LINKS}
+        # Legs included: what stands on the ground at a spawn (the flat-spawn check).
+        legs = [c.getAABB(body, j) for j in range(-1, c.getNumJoints(body))]
+        stance = max(max(abs(b[0][1]), abs(b[1][1])) for b in legs)
         lo = np.min([b[0] for b in boxes.values()], axis=0)
         hi = np.max([b[1] for b in boxes.values()], axis=0)
         mass = sum(c.getDynamicsInfo(body, j)[0] for j in range(-1, c.getNumJoints(body)))
@@ -48,6 +51,7 @@ def body_geometry(urdf_path: str | Path = DEFAULT_URDF) -> dict:
             "head_offset_m": float(hi[0] - ref_x),
             "tail_offset_m": float(ref_x - lo[0]),
             "body_width_m": float(hi[1] - lo[1]),
+            "stance_half_width_m": float(stance),
             "body_thickness_m": float(hi[2] - lo[2]),
             "mass_kg": float(mass),
             "num_joints": int(

@@ -49,12 +49,15 @@ def spawn_poses(
     footprint_m: float = 0.6,
     flat_tolerance_m: float = 0.02,
     cell_jitter: tuple[float, float] = (0.0, 0.0),
+    body_box_m: tuple[float, float, float] = (0.3, 0.3, 0.3),
 ) -> np.ndarray:
     """(n, 3) spawn poses x, y, yaw: at least `margin_m` from the edge, yaw uniform and
-    drawn independently of the position (the prior work tied yaw to y).
+    drawn independently of the position (the prior work tied yaw to y). On a map with
+    no-data cells, only places `footprint_m` away from every one.
 
-    "flat" keeps only places where the height over the robot's footprint (a disc of
-    `footprint_m` diameter) varies by at most `flat_tolerance_m`. "cells" (probe maps)
+    "flat" keeps only poses where the height under the whole body varies by at most
+    `flat_tolerance_m`: the body is the rectangle `body_box_m` = (behind, ahead, half
+    width) of the pose, turned to its yaw (`flat_under_body`). "cells" (probe maps)
     starts n episodes at each of the map's cells instead (`cell_poses`).
     """
     if strategy == "cells":
@@ -72,31 +75,20 @@ def spawn_poses(
         y = rng.uniform(ymin + margin_m, ymax - margin_m, n)
     elif strategy in ("random", "flat"):
         ok = np.ones(hm.shape, bool) if clear is None else clear
-        if strategy == "flat":
-            import cv2  # only here: 0.1 s of every job's start otherwise
-
-            k = max(3, int(round(footprint_m / hm.resolution)) | 1)
-            disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-            rough = cv2.dilate(hm.heights, disc) - cv2.erode(hm.heights, disc)
-            ok &= rough <= flat_tolerance_m
         rows, cols = np.nonzero(ok)
         x_c, y_c = hm.origin[0] + cols * hm.resolution, hm.origin[1] + rows * hm.resolution
         inside = hm.distance_to_edge(x_c, y_c) >= margin_m
         rows, cols = rows[inside], cols[inside]
         if len(rows) == 0:
             raise KrockError(
-                f"{hm.meta.get('spec', 'map')}: spawn '{strategy}' finds no "
-                f"{'flat ' * (strategy == 'flat')}ground"
-                f"{' clear of no-data' * (clear is not None)} (height range <= "
-                f"{flat_tolerance_m} m over a {footprint_m:.2f} m disc, at least {margin_m} m "
-                "from the edge); set 'spawn: random' in the spec"
+                f"{hm.meta.get('spec', 'map')}: spawn '{strategy}' finds no ground"
+                f"{' clear of no-data' * (clear is not None)} at least {margin_m} m from "
+                "the edge"
             )
-        pick = rng.integers(0, len(rows), n)
-        # Jitter within the chosen pixel so spawns are not on a grid.
-        x = hm.origin[0] + (cols[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
-        y = hm.origin[1] + (rows[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
-        x = np.clip(x, xmin + margin_m, xmax - margin_m)
-        y = np.clip(y, ymin + margin_m, ymax - margin_m)
+        if strategy == "random":
+            x, y = _in_pixels(rng, hm, rows, cols, n, margin_m)
+        else:
+            return _flat_spawns(rng, hm, rows, cols, n, margin_m, body_box_m, flat_tolerance_m)
     else:
         raise KrockError(
             f"simulation.spawn is '{strategy}', expected 'random' or 'flat' ('cells' is for "
@@ -104,6 +96,58 @@ def spawn_poses(
         )
     yaw = rng.uniform(-np.pi, np.pi, n)
     return np.stack([x, y, yaw], axis=1)
+
+
+def _in_pixels(rng, hm: Heightmap, rows, cols, n: int, margin_m: float):
+    """n points in seeded picks of the given pixels, jittered within the pixel so that
+    spawns are not on a grid."""
+    xmin, xmax, ymin, ymax = hm.bounds
+    pick = rng.integers(0, len(rows), n)
+    x = hm.origin[0] + (cols[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
+    y = hm.origin[1] + (rows[pick] + rng.uniform(-0.5, 0.5, n)) * hm.resolution
+    return np.clip(x, xmin + margin_m, xmax - margin_m), np.clip(
+        y, ymin + margin_m, ymax - margin_m
+    )
+
+
+def flat_under_body(
+    hm: Heightmap, x, y, yaw, body_box_m: tuple[float, float, float], tolerance_m: float
+) -> np.ndarray:
+    """Per pose: does the height over the body's rectangle (behind, ahead, half width of
+    the pose, turned to its yaw; sampled every map pixel) vary by at most `tolerance_m`?"""
+    behind, ahead, half = body_box_m
+    u, v = np.meshgrid(
+        np.arange(-behind, ahead + 1e-9, hm.resolution),
+        np.arange(-half, half + 1e-9, hm.resolution),
+    )
+    u, v = u.ravel(), v.ravel()
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    h = hm.height_at(x[:, None] + c * u - s * v, y[:, None] + s * u + c * v)
+    return h.max(axis=1) - h.min(axis=1) <= tolerance_m
+
+
+def _flat_spawns(rng, hm, rows, cols, n, margin_m, body_box_m, tolerance_m) -> np.ndarray:
+    """Rejection sampling: seeded candidate poses (place and yaw) in rounds, kept in order
+    while the ground under the whole body is flat."""
+    kept: list[np.ndarray] = []
+    have, tried = 0, 0
+    for _ in range(50):
+        k = max(16 * n, 256)
+        x, y = _in_pixels(rng, hm, rows, cols, k, margin_m)
+        yaw = rng.uniform(-np.pi, np.pi, k)
+        ok = flat_under_body(hm, x, y, yaw, body_box_m, tolerance_m)
+        tried += k
+        kept.append(np.stack([x, y, yaw], axis=1)[ok][: n - have])
+        have += len(kept[-1])
+        if have == n:
+            return np.concatenate(kept)
+    behind, ahead, half = body_box_m
+    raise KrockError(
+        f"{hm.meta.get('spec', 'map')}: spawn 'flat' finds {have} of {n} poses in {tried} "
+        f"tries whose ground varies by at most {tolerance_m} m under the body ({behind:.2f} m "
+        f"behind, {ahead:.2f} m ahead, {half:.2f} m to either side), at least {margin_m} m "
+        "from the edge; set 'spawn: random' in the spec"
+    )
 
 
 def cell_poses(
@@ -159,6 +203,11 @@ def run_job(
         sim["spawn_margin_m"],
         spawn,
         footprint_m=geometry["length_m"],
+        body_box_m=(
+            geometry["tail_offset_m"],
+            geometry["head_offset_m"],
+            geometry["stance_half_width_m"],
+        ),
         cell_jitter=(probe["jitter_m"], np.radians(probe["jitter_deg"])) if probe else (0, 0),
     )
     dt = 1.0 / sim["pose_rate_hz"]
