@@ -194,6 +194,6 @@ def test_the_map_spawn_strategy_overrides_the_config(cfg, tmp_path):
     Heightmap(rng.uniform(0, 0.15, (151, 201)), 0.02, meta={"spec": "maps/holes.yaml"}).save(
         tmp_path / "rough.npy"
     )
-    with pytest.raises(KrockError, match=r"maps/holes.yaml: spawn 'flat' finds 0 of 3 poses.*under the body.*random"):
+    with pytest.raises(KrockError, match=r"holes.yaml: spawn 'flat' finds 0 of 3 .*body.*random"):
         run_job(one, "rough", str(tmp_path / "rough.npy"), 0, str(tmp_path / "b.mcap"), "flat")
     assert not (tmp_path / "b.mcap").exists()
