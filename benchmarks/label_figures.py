@@ -38,8 +38,8 @@ def _wrap(a):
 
 
 def episodes(results: Path) -> pd.DataFrame:
-    """Every simulated episode (map, seed, episode, end_reason, end_s, spawn) from MCAP
-    metadata."""
+    """Every simulated episode (map, seed, episode, end_reason, end_s, spawn, settle_s)
+    from MCAP metadata."""
     from mcap.reader import make_reader
 
     rows = []
@@ -55,6 +55,7 @@ def episodes(results: Path) -> pd.DataFrame:
                     "end_reason": e["end_reason"],
                     "end_s": e["end_s"],
                     "spawn": meta["job"].get("spawn"),
+                    "settle_s": meta["job"].get("settle_s"),
                 }
             )
     return pd.DataFrame(rows)

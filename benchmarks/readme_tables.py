@@ -1,16 +1,17 @@
-"""The result tables of README.md and docs/planning.md, written from a study's results.
+"""The result tables of README.md and the docs, written from a study's results.
 
 Each table sits between `<!-- table:NAME -->` and `<!-- /table:NAME -->` in the files
 named; the command replaces what is between the markers and nothing else, so no number
 in them is typed by hand.
 
-    python benchmarks/readme_tables.py --results results README.md docs/planning.md
+    python benchmarks/readme_tables.py --results results README.md docs/*.md
     python benchmarks/readme_tables.py --results results --print    # to the terminal
 
 Tables: `models` (every model on the test maps, results/evaluation/models.csv with the
 sweep's validation), `maps` (the selected model per test map, evaluation/summary.csv),
 `selection` (models/selected.json), `navigation` (plan/summary.json over all maps, and
-the paired differences), `navigation_maps` (the same per map).
+the paired differences), `navigation_maps` (the same per map), and the docs' figures of
+`doc_tables.py` (footprint, steady, heading, spawns, test_sets, onepass).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from doc_tables import TABLES as DOC_TABLES  # noqa: E402
 from plan_trials import table as navigation_table  # noqa: E402
 
 
@@ -118,6 +120,7 @@ TABLES = {
     "selection": selection,
     "navigation": lambda r: navigation(r, per_map=False),
     "navigation_maps": lambda r: navigation(r, per_map=True),
+    **DOC_TABLES,
 }
 
 

@@ -115,6 +115,7 @@ def calibrate(
     bounds = Heightmap.load(heightmap_path, mmap=True).bounds
     window = cfg["advancement"]["window_s"]
     result = {
+        "map": ",".join(sorted(df["map"].astype(str).unique())),
         "window_s": window,
         "heading_window_s": stride_s,
         "steady_start_s": steady["steady_start_s"],

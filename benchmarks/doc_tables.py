@@ -1,0 +1,193 @@
+"""The figures of docs/patches.md and docs/travmap.md, written from a study's results.
+
+`readme_tables.py` fills them like the README's tables (between `<!-- table:NAME -->`
+markers); this module only computes them:
+
+- `footprint`: what the body covers and the patch it gives (`calibration.json`,
+  `dataset/geometry.json`);
+- `steady`: the steady start and the calibrated advancement (`calibration.json`), and
+  the ramp-in on the calibration map (its pose tables);
+- `heading`: the spread of the pose yaw and of the stride-averaged heading against the
+  direction of travel (pose tables of the calibration and study maps);
+- `spawns`: per map with flat spawns, the episodes that start tilted or flip while
+  settling (MCAP metadata and pose tables);
+- `test_sets`: per test map, the selected model's AUC interval and the runs that
+  would make it +-0.03 (`evaluation/summary.csv`);
+- `onepass`: the one-pass network beside the other models (`evaluation/models.csv`).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+import label_figures as lf
+from krocktrav.data.advancement import advancement, heading, tilt
+
+TARGET_HALF_WIDTH = 0.03
+TILTED_RAD = 0.3
+
+
+def _json(results: Path, name: str) -> dict:
+    return json.loads((results / name).read_text())
+
+
+def _csv(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _roles(results: Path) -> dict:
+    return _json(results, "dataset/card.json")["roles"]
+
+
+def footprint(results: Path) -> str:
+    cal = _json(results, "calibration.json")
+    f, g = cal["footprint"], _json(results, "dataset/geometry.json")
+    return (
+        f"On this study (`calibration.json` `footprint`, `dataset/geometry.json`): over "
+        f"{f['measured_s']:.2f} s of steady walking on a plane the body reaches "
+        f"**{f['behind_m']:.3f} m** behind the pose (`{f['rearmost_link']}`; 95th "
+        f"percentile over samples {f['behind_p95_m']:.3f} m), {f['ahead_m']:.3f} m ahead "
+        f"(`{f['foremost_link']}`), {f['left_m']:.3f} m to the left and {f['right_m']:.3f} m "
+        f"to the right. With the {cal['window_s']:g} s window the patch is "
+        f"**{g['pixels']} x {g['pixels']} px** at {g['resolution_m']:g} m: "
+        f"{g['behind_m']:.2f} m behind the pose and {g['ahead_m']:.2f} m ahead "
+        f"({f['ahead_m']:.3f} m of body plus the calibrated p99 advancement, "
+        f"{cal['max_advancement_m']:.3f} m)."
+    )
+
+
+def steady(results: Path) -> str:
+    cal = _json(results, "calibration.json")
+    s = cal["steady"]
+    flat = cal["map"]
+    df = lf.poses(results, [flat])
+    df["heading"] = heading(df, cal["heading_window_s"])
+    adv = advancement(df, cal["window_s"], heading_col="heading")
+    t = df["t"].to_numpy()
+    rows = []
+    for lo, hi in ((1.0, 1.5), (1.5, 2.0), (2.0, 2.5), (2.5, math.inf)):
+        m = (t >= lo) & (t < hi) & np.isfinite(adv)
+        span = f"{lo:g}-{hi:g} s" if math.isfinite(hi) else f"from {lo:g} s"
+        rows.append(f"{span} {adv[m].mean():.3f} m")
+    return (
+        f"On this study: the steady start is **{cal['steady_start_s']:.2f} s** (median over "
+        f"the {s['episodes']} episodes of the calibration map `{flat}` "
+        f"{s['steady_start_median_s']:.2f} s; steady speed {s['steady_speed_m_s']:.3f} m/s), "
+        f"and the calibrated mean advancement over {cal['window_s']:g} s is "
+        f"{cal['mean_advancement_m']:.3f} m (p99 {cal['max_advancement_m']:.3f} m). Mean "
+        f"advancement of the calibration map's windows by start time: {'; '.join(rows)}."
+    )
+
+
+def heading_spread(results: Path) -> str:
+    cal = _json(results, "calibration.json")
+    roles = _roles(results)
+    study = roles["train"] + roles["validation"] + roles["test"]
+    start = cal["steady_start_s"]
+    flat = lf.heading_spread(lf.poses(results, [cal["map"]]), start)
+    maps = lf.heading_spread(lf.poses(results, study), start, 0.3)
+    return (
+        f"On this study, against the stride-centred direction of travel (poses from the "
+        f"steady start on): on flat ground the pose yaw has a "
+        f"{flat['yaw_std_deg']:.1f} deg std ({flat['yaw_5hz_step_std_deg']:.1f} deg from "
+        f"one 5 Hz sample to the next) and the stride-averaged heading "
+        f"{flat['heading_std_deg']:.1f} deg ({flat['heading_5hz_step_std_deg']:.2f} deg); on "
+        f"the study maps, where the robot also turns and slips, the heading has a robust "
+        f"std of {maps['heading_robust_std_deg']:.1f} deg (strides of at least 0.3 m) "
+        f"against {maps['yaw_robust_std_deg']:.1f} deg for the pose yaw."
+    )
+
+
+def spawns(results: Path) -> str:
+    ep = lf.episodes(results)
+    flat = sorted(ep.loc[ep["spawn"] == "flat", "map"].unique())
+    if not flat:
+        return "No map of this study spawns on flat ground."
+    df = lf.poses(results, flat)
+    settle = ep.groupby("map")["settle_s"].first()
+    out = [
+        f"On this study (pose at the end of the settle; tilted: more than {TILTED_RAD} rad):",
+        "",
+        "| map | episodes | tilted at the end of the settle | flipped while settling |",
+        "|---|---|---|---|",
+    ]
+    for m in flat:
+        e = ep[ep["map"] == m]
+        d = df[(df["map"] == m) & np.isclose(df["t"], settle[m])]
+        tilted = int((tilt(d) > TILTED_RAD).sum())
+        flips = int(((e["end_reason"] == "flipped") & (e["end_s"] <= settle[m])).sum())
+        out.append(f"| {m} | {len(e)} | {tilted} ({tilted / len(e):.0%}) | {flips} |")
+    return "\n".join(out)
+
+
+def test_sets(results: Path) -> str:
+    rows = [r for r in _csv(results / "evaluation/summary.csv") if r["single_class"] != "True"]
+    out = [
+        f"On this study, the selected model (`evaluation/summary.csv`; runs for "
+        f"+-{TARGET_HALF_WIDTH}: the runs x (half width / {TARGET_HALF_WIDTH})^2, as the "
+        "half width shrinks about as 1 / sqrt(runs)):",
+        "",
+        "| map | runs | AUC [95% over runs] | half width | runs for +-0.03 |",
+        "|---|---|---|---|---|",
+    ]
+    need = []
+    for r in rows:
+        lo, hi, runs = float(r["auc_lo"]), float(r["auc_hi"]), int(r["runs"])
+        half = (hi - lo) / 2
+        need.append(max(runs, math.ceil(runs * (half / TARGET_HALF_WIDTH) ** 2)))
+        out.append(
+            f"| {r['map']} | {runs} | {float(r['auc']):.3f} [{lo:.3f}, {hi:.3f}] "
+            f"| +-{half:.3f} | {need[-1]} |"
+        )
+    runs = sum(int(r["runs"]) for r in rows)
+    out += [
+        "",
+        f"In all {sum(need):,} runs where the study has {runs:,}: "
+        f"{sum(need) / runs:.1f} times the test maps' simulation.",
+    ]
+    return "\n".join(out)
+
+
+def onepass(results: Path) -> str:
+    rows = _csv(results / "evaluation/models.csv")
+    full = [r for r in rows if float(r["train_fraction"]) == 1.0]
+    one = [r for r in full if r["model"] == "onepass"]
+    if not one:
+        return "This study's sweep has no one-pass network."
+    o, others = one[0], [r for r in full if r["model"] not in ("onepass", "hog_rf", "cnn")]
+    sel = next(r for r in full if r["selected"] == "True")
+
+    def span(key: str) -> str:
+        v = sorted(float(r[key]) for r in others if r.get(key) not in (None, ""))
+        return f"{v[0]:.3f}-{v[-1]:.3f}" if v else "-"
+
+    real = [k for k in o if k.startswith("auc_real_")]
+    dem = "".join(
+        f", {float(o[k]):.3f} on the real DEM `{k[4:]}` against {span(k)}" for k in real
+    )
+    return (
+        f"On this study (`evaluation/models.csv`, {o['test_maps_in_mean']} test maps in the "
+        f"mean): the one-pass network{' is the selected model and' if o is sel else ''} "
+        f"scores a validation AUC of {float(o['val_auc']):.3f} against {span('val_auc')} for "
+        f"the MicroResNet points, a mean test AUC of {float(o['test_auc_mean']):.3f} "
+        f"[{float(o['test_auc_mean_lo']):.3f}, {float(o['test_auc_mean_hi']):.3f}] against "
+        f"{span('test_auc_mean')}{dem}, with {int(float(o['parameters'])):,} "
+        f"parameters against about {int(float(others[0]['parameters'])):,}. Test ECE "
+        f"{float(o['test_ece_mean']):.3f} against {span('test_ece_mean')}."
+    )
+
+
+TABLES = {
+    "footprint": footprint,
+    "steady": steady,
+    "heading": heading_spread,
+    "spawns": spawns,
+    "test_sets": test_sets,
+    "onepass": onepass,
+}
