@@ -13,7 +13,10 @@ markers); this module only computes them:
   settling (MCAP metadata and pose tables);
 - `test_sets`: per test map, the selected model's AUC interval and the runs that
   would make it +-0.03 (`evaluation/summary.csv`);
-- `onepass`: the one-pass network beside the other models (`evaluation/models.csv`).
+- `onepass`: the one-pass network beside the other models (`evaluation/models.csv`);
+- `validation`: the selected model by held-out runs and, when `configs/
+  validation_by_maps.yaml` was run (its results in `<results>/validation_by_maps`), by
+  held-out maps.
 """
 
 from __future__ import annotations
@@ -23,9 +26,9 @@ import json
 import math
 from pathlib import Path
 
+import label_figures as lf
 import numpy as np
 
-import label_figures as lf
 from krocktrav.data.advancement import advancement, heading, tilt
 
 TARGET_HALF_WIDTH = 0.03
@@ -163,14 +166,12 @@ def onepass(results: Path) -> str:
     o, others = one[0], [r for r in full if r["model"] not in ("onepass", "hog_rf", "cnn")]
     sel = next(r for r in full if r["selected"] == "True")
 
-    def span(key: str) -> str:
+    def span(key: str, digits: int = 3, sep: str = "") -> str:
         v = sorted(float(r[key]) for r in others if r.get(key) not in (None, ""))
-        return f"{v[0]:.3f}-{v[-1]:.3f}" if v else "-"
+        return f"{v[0]:{sep}.{digits}f}-{v[-1]:{sep}.{digits}f}" if v else "-"
 
     real = [k for k in o if k.startswith("auc_real_")]
-    dem = "".join(
-        f", {float(o[k]):.3f} on the real DEM `{k[4:]}` against {span(k)}" for k in real
-    )
+    dem = "".join(f", {float(o[k]):.3f} on the real DEM `{k[4:]}` against {span(k)}" for k in real)
     return (
         f"On this study (`evaluation/models.csv`, {o['test_maps_in_mean']} test maps in the "
         f"mean): the one-pass network{' is the selected model and' if o is sel else ''} "
@@ -178,9 +179,44 @@ def onepass(results: Path) -> str:
         f"the MicroResNet points, a mean test AUC of {float(o['test_auc_mean']):.3f} "
         f"[{float(o['test_auc_mean_lo']):.3f}, {float(o['test_auc_mean_hi']):.3f}] against "
         f"{span('test_auc_mean')}{dem}, with {int(float(o['parameters'])):,} "
-        f"parameters against about {int(float(others[0]['parameters'])):,}. Test ECE "
+        f"parameters against {span('parameters', 0, ',')}. Test ECE "
         f"{float(o['test_ece_mean']):.3f} against {span('test_ece_mean')}."
     )
+
+
+BY_MAPS = "validation_by_maps"  # configs/validation_by_maps.yaml's results folder
+
+
+def validation(results: Path) -> str:
+    """The study's selected model beside the by-maps overlay's, when that was run."""
+    out = [
+        "| validation | train samples | selected (validation AUC) | mean test AUC [95%] "
+        "| test ECE | results |",
+        "|---|---|---|---|---|---|",
+    ]
+    for folder in (results, results / BY_MAPS):
+        if not (folder / "evaluation/models.csv").exists():
+            out.append(
+                f"| (not run) | | | | | `{folder.relative_to(results.parent)}/`: run "
+                "`configs/validation_by_maps.yaml` to fill this row |"
+            )
+            continue
+        card = _json(folder, "dataset/card.json")
+        sel = next(r for r in _csv(folder / "evaluation/models.csv") if r["selected"] == "True")
+        held = card["roles"]["validation"]
+        mode = (
+            f"held-out runs ({card['validation_fraction']:.0%})"
+            if card["validation_by"] == "runs"
+            else f"held-out maps ({', '.join(held)})"
+        )
+        out.append(
+            f"| {mode} | {card['splits']['train']['samples']:,} | {sel['model_name']} "
+            f"({float(sel['val_auc']):.3f}) | {float(sel['test_auc_mean']):.3f} "
+            f"[{float(sel['test_auc_mean_lo']):.3f}, {float(sel['test_auc_mean_hi']):.3f}], "
+            f"{sel['test_maps_in_mean']} maps | {float(sel['test_ece_mean']):.3f} "
+            f"| `{folder.relative_to(results.parent)}/` |"
+        )
+    return "\n".join(out)
 
 
 TABLES = {
@@ -190,4 +226,116 @@ TABLES = {
     "spawns": spawns,
     "test_sets": test_sets,
     "onepass": onepass,
+    "validation": validation,
 }
+
+
+def probe(results: Path) -> str:
+    """The network against the simulator on the probe cells (probe/agreement.json and
+    probe/disagreements.csv)."""
+    a = _json(results, "probe/agreement.json")
+    misses: dict[tuple[str, str, str], list[float]] = {}
+    for r in _csv(results / "probe/disagreements.csv"):
+        says = "traversable" if float(r["p_network"]) >= 0.5 else "not traversable"
+        key = (r["obstacle"], r["unit"], says)
+        misses.setdefault(key, []).append(float(r["magnitude"]))
+    parts = []
+    for (obstacle, unit, says), mags in sorted(misses.items()):
+        scale, u = (100, "cm") if unit == "m" else (1, unit)
+        values = ", ".join(f"{m * scale:g}" for m in sorted(set(mags)))
+        cells = f"{len(mags)} cell{'s' * (len(mags) > 1)}"
+        parts.append(f"{obstacle} {values} {u} ({cells}): the network says {says}")
+    tail = f"; where they disagree: {'; '.join(parts)}" if parts else ""
+    return (
+        f"They agree on **{a['agree']} of the {a['cells']} cells** ({a['share']:.0%}, "
+        f"`probe/agreement.json`){tail}."
+    )
+
+
+TABLES["probe"] = probe
+
+
+def _stages(results: Path) -> dict[str, dict]:
+    from stage_cost import stage_table
+
+    return {r["rule"]: r for r in stage_table(results)}
+
+
+def _min_s(seconds: float) -> str:
+    return f"{int(seconds // 60)} min {round(seconds % 60)} s"
+
+
+def cost(results: Path) -> str:
+    """What the study cost: its fresh-clone wall time (results/benchmarks/fresh_clone.json,
+    written by benchmarks/fresh_clone.sh) and the jobs' benchmark tables per stage."""
+    st = _stages(results)
+    cpu = sum(r["cpu_s"] for r in st.values())
+    jobs = sum(r["jobs"] for r in st.values())
+
+    def c(*rules: str) -> float:
+        return sum(st[r]["cpu_s"] for r in rules if r in st)
+
+    def w(*rules: str) -> float:
+        return sum(st[r]["wall_s"] for r in rules if r in st)
+
+    def n(*rules: str) -> int:
+        return sum(st[r]["jobs"] for r in rules if r in st)
+
+    fresh = results / "benchmarks/fresh_clone.json"
+    if fresh.exists():
+        f = json.loads(fresh.read_text())
+        total = (
+            f"**{_min_s(f['install_s'] + f['study_s'])}** on {f['date']} at commit "
+            f"{f['commit']} ({f['cpus']} cores, load average {f['load_before']} before it "
+            f"started): {_min_s(f['install_s'])} install + {_min_s(f['study_s'])} study "
+            f"(budget 30 min)"
+        )
+    else:
+        total = "not timed (run `benchmarks/fresh_clone.sh`)"
+    ep = lf.episodes(results)
+    probe_maps = set(ep.loc[ep["spawn"] == "cells", "map"])
+    study_ep = ep[~ep["map"].isin(probe_maps)]
+    sim_s = float(study_ep["end_s"].sum())
+    sim_cpu = sum(
+        float(next(csv.DictReader(t.read_text().splitlines(), delimiter="\t"))["cpu_time"])
+        for t in (results / "benchmarks/simulate").glob("*/*.tsv")
+        if t.parent.name not in probe_maps
+    )
+    card = _json(results, "dataset/card.json")
+    rows = [
+        ("full study from a fresh clone (the README command)", total),
+        (
+            "the jobs' CPU (`python benchmarks/stage_cost.py --results results`)",
+            f"{cpu:,.0f} CPU-s in {jobs} jobs: simulation {c('simulate'):.0f}, navigation "
+            f"walks {c('navigate'):.0f} + tuning walks {c('plan_tune_walks'):.0f}, training "
+            f"{c('train'):.0f}, evaluation {c('evaluate'):.0f}, traversability maps "
+            f"{c('travmap'):.0f}, patches {c('patches'):.0f}",
+        ),
+        (
+            "campaign",
+            f"{study_ep.groupby(['map', 'seed']).ngroups} jobs, {len(study_ep):,} runs on the "
+            f"study maps: {sim_s:,.0f} simulated s in {sim_cpu:.0f} CPU-s, "
+            f"{sim_s / max(sim_cpu, 1e-9):.1f}x real time per CPU second",
+        ),
+        (
+            "training",
+            f"{card['splits']['train']['samples']:,} training patches: {n('train')} models in "
+            f"{c('train'):.0f} CPU-s, {w('train'):.0f} s of job wall time",
+        ),
+        (
+            "evaluation",
+            f"{n('evaluate')} jobs (every model on each test map): {c('evaluate'):.0f} CPU-s",
+        ),
+        (
+            "navigation benchmark",
+            f"{n('navigate')} walking jobs in {w('navigate'):.0f} s of job wall time, "
+            f"{n('plan_tune_walks')} tuning-walk jobs on training maps in "
+            f"{w('plan_tune_walks'):.0f} s",
+        ),
+    ]
+    out = ["| what | figure |", "|---|---|"]
+    out += [f"| {k} | {v} |" for k, v in rows]
+    return "\n".join(out)
+
+
+TABLES["cost"] = cost

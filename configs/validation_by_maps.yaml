@@ -3,7 +3,14 @@
 # Four training maps (one each of bumps, rocks, steps and bars, about 14% of the training
 # runs) are held out whole: selection then rewards generalising to unseen terrain, not
 # remembering the training maps' runs. Results go to their own folder, so both studies can
-# be compared (evaluation/models.csv, mean test AUC) without rerunning the other.
+# be compared (evaluation/models.csv, mean test AUC) without rerunning the other. To reuse
+# the default study's campaign (39 jobs: dataset, sweep, selection, evaluation), copy it
+# over first and ask for the evaluation only:
+#   mkdir -p results/validation_by_maps
+#   cp -a results/terrain results/sim results/poses results/advancement results/patches \
+#     results/calibration.json results/validation_by_maps/
+#   .venv/bin/snakemake results/validation_by_maps/evaluation/models.csv --cores all \
+#     --configfile configs/validation_by_maps.yaml
 results: results/validation_by_maps
 maps:
   validation: [train_bumps_06, train_rocks_06, train_steps_03, train_bars_03]

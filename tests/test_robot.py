@@ -159,6 +159,38 @@ def test_deterministic_bit_identical():
     assert a.tobytes() == b.tobytes()
 
 
+def test_a_reset_in_one_process_is_repeatable():
+    """The same pose, walked again in the same world after other episodes (one left lying
+    on its back, so contacts and motor state differ), gives the same bytes: Krock.reset
+    restores every state the next steps read (issue 21 measured differing re-runs with a
+    reset of its own)."""
+    from krocktrav.sim.session import open_session
+    from krocktrav.world.heightmap import Heightmap
+
+    rng = np.random.default_rng(3)
+    h = np.cumsum(np.cumsum(rng.normal(0, 0.004, (201, 201)), 0), 1).astype(np.float32)
+    hm = Heightmap(h - h.mean(), 0.02)
+    s = open_session(hm, {"urdf": str(URDF), "gait": "normal"}, tiles=False)
+    c, k = s.client, s.krock
+
+    def walk(x: float, y: float, yaw: float) -> bytes:
+        k.reset(x, y, yaw, float(hm.height_at(x, y)) + k.standing_height_m + 0.02)
+        k.hold(0.5)
+        k.step(1.5)
+        pos, orn = k.pose()
+        return np.concatenate([pos, orn, k.joint_state()[1]]).tobytes()
+
+    try:
+        first = walk(2.0, 2.0, 0.3)
+        walk(1.5, 2.5, -2.0)
+        c.resetBasePositionAndOrientation(k.body, [2.0, 2.0, 0.5], [1.0, 0.0, 0.0, 0.0])
+        for _ in range(100):  # left upside down in contact with the ground
+            c.stepSimulation()
+        assert walk(2.0, 2.0, 0.3) == first
+    finally:
+        s.close()
+
+
 def test_two_clients_in_one_process_are_independent():
     c1, k1 = _flat()
     c2, k2 = _flat()

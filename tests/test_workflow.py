@@ -373,3 +373,48 @@ def test_result_tables_are_written_from_the_study(small_study, tmp_path):
     assert f"| {row['map']} | {row['runs']} | {row['samples']} |" in text
     plan = json.loads((small_study / "results/small/plan/summary.json").read_text())
     assert f"{plan['pairs']} pairs:" in text and "| network | all |" in text
+
+
+def test_doc_figures_are_written_from_the_study(small_study, tmp_path):
+    """The docs' figures (benchmarks/doc_tables.py) come from the study's files: the patch
+    size and reach, the steady start, the test-set sizes, the validation comparison."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    names = ["footprint", "steady", "heading", "spawns", "test_sets", "onepass", "validation"]
+    names += ["probe", "cost"]
+    doc = tmp_path / "doc.md"
+    doc.write_text("".join(f"<!-- table:{n} -->\nstale\n<!-- /table:{n} -->\n" for n in names))
+    results = small_study / "results/small"
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks/readme_tables.py"), "--results", str(results)]
+        + [str(doc)],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    text = doc.read_text()
+    assert "stale" not in text and all(f"<!-- /table:{n} -->" in text for n in names)
+    cal = json.loads((results / "calibration.json").read_text())
+    geo = json.loads((results / "dataset/geometry.json").read_text())
+    assert f"**{geo['pixels']} x {geo['pixels']} px**" in text
+    assert f"{cal['footprint']['behind_m']:.3f} m** behind" in text
+    assert f"steady start is **{cal['steady_start_s']:.2f} s**" in text
+    assert f"calibration map `{cal['map']}`" in text
+    summary = pd.read_csv(results / "evaluation/summary.csv")
+    for _, r in summary[~summary["single_class"]].iterrows():
+        half = (r["auc_hi"] - r["auc_lo"]) / 2
+        assert f"| {r['map']} | {r['runs']} | {r['auc']:.3f} " in text
+        assert f"| +-{half:.3f} |" in text
+    # No map of the small study spawns flat, its sweep has no one-pass network, and the
+    # by-maps overlay was not run: each says so rather than printing nothing.
+    assert "No map of this study spawns on flat ground." in text
+    assert "no one-pass network" in text and "| (not run) |" in text
+    card = json.loads((results / "dataset/card.json").read_text())
+    assert f"| {card['splits']['train']['samples']:,} |" in text
+    agreement = json.loads((results / "probe/agreement.json").read_text())
+    assert f"They agree on **{agreement['agree']} of the {agreement['cells']} cells**" in text
+    jobs = len(list((results / "benchmarks").rglob("*.tsv")))
+    assert f" CPU-s in {jobs} jobs: simulation " in text and "not timed" in text
