@@ -210,7 +210,8 @@ def validation(results: Path) -> str:
             else f"held-out maps ({', '.join(held)})"
         )
         out.append(
-            f"| {mode} | {card['splits']['train']['samples']:,} | {sel['model_name']} "
+            f"| {mode} | {card['splits']['train']['samples']:,} | {sel['model']} "
+            f"{sel['model_name']} "
             f"({float(sel['val_auc']):.3f}) | {float(sel['test_auc_mean']):.3f} "
             f"[{float(sel['test_auc_mean_lo']):.3f}, {float(sel['test_auc_mean_hi']):.3f}], "
             f"{sel['test_maps_in_mean']} maps | {float(sel['test_ece_mean']):.3f} "
@@ -286,8 +287,8 @@ def cost(results: Path) -> str:
         f = json.loads(fresh.read_text())
         total = (
             f"**{_min_s(f['install_s'] + f['study_s'])}** on {f['date']} at commit "
-            f"{f['commit']} ({f['cpus']} cores, load average {f['load_before']} before it "
-            f"started): {_min_s(f['install_s'])} install + {_min_s(f['study_s'])} study "
+            f"{f['commit']} ({f['cpus']} cores; load average before: {f['load_before']}): "
+            f"{_min_s(f['install_s'])} install + {_min_s(f['study_s'])} study "
             f"(budget 30 min)"
         )
     else:

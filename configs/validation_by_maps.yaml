@@ -4,12 +4,13 @@
 # runs) are held out whole: selection then rewards generalising to unseen terrain, not
 # remembering the training maps' runs. Results go to their own folder, so both studies can
 # be compared (evaluation/models.csv, mean test AUC) without rerunning the other. To reuse
-# the default study's campaign (39 jobs: dataset, sweep, selection, evaluation), copy it
-# over first and ask for the evaluation only:
+# the default campaign (40 jobs: dataset and card, sweep, selection, evaluation), copy it
+# over first and ask for the evaluation and the card only:
 #   mkdir -p results/validation_by_maps
 #   cp -a results/terrain results/sim results/poses results/advancement results/patches \
 #     results/calibration.json results/validation_by_maps/
-#   .venv/bin/snakemake results/validation_by_maps/evaluation/models.csv --cores all \
+#   .venv/bin/snakemake results/validation_by_maps/evaluation/models.csv \
+#     results/validation_by_maps/dataset/card.json --cores all \
 #     --configfile configs/validation_by_maps.yaml
 results: results/validation_by_maps
 maps:

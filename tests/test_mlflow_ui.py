@@ -150,7 +150,8 @@ def _sidebar_is_genai(page) -> bool:
 
 
 def test_mlflow_ui_model_page_and_model_training_view(small_study, ui):
-    """The selected model's page: named after its point, the kept epoch's scores, in the
+    """A network's model page (the best network point: the selected model may be the
+    forest, which has no epochs): named after its point, the kept epoch's scores, in the
     model-training view; and the view as README.md describes it (MLflow 3.18's own
     behaviour, mlflow/mlflow#24498): a link's `workflowType` holds for that page only,
     the sidebar's "Model training" switch holds while one browses."""
@@ -159,11 +160,12 @@ def test_mlflow_ui_model_page_and_model_training_view(small_study, ui):
 
     res = small_study / "results/small"
     study = json.loads((res / "mlflow/study.json").read_text())
-    selected = json.loads((res / "models/selected.json").read_text())
+    val = json.loads((res / "models/selected.json").read_text())["candidates"]
     mlflow.set_tracking_uri(f"sqlite:///{res / 'mlflow.db'}")
-    point = selected["point"]
-    model = mlflow.get_logged_model(selected["model_id"])
-    assert model.name == f"{point}-{selected['configuration']['model']}"
+    metrics = {p: json.loads((res / f"models/{p}/metrics.json").read_text()) for p in val}
+    point = max((p for p in val if metrics[p]["hyperparameters"]["model"] != "hog_rf"), key=val.get)
+    model = mlflow.get_logged_model(metrics[point]["model_id"])
+    assert model.name == f"{point}-{metrics[point]['hyperparameters']['model']}"
     kept = mlflow.get_run(model.source_run_id).data.metrics
     # The first epoch's score, which the page must not show where it differs from the kept.
     first = mlflow.MlflowClient().get_metric_history(model.source_run_id, "val_auc")[0].value
