@@ -29,7 +29,7 @@ from pathlib import Path
 import label_figures as lf
 import numpy as np
 
-from krocktrav.data.advancement import advancement, heading, tilt
+from krocktrav.data.advancement import tilt
 
 TARGET_HALF_WIDTH = 0.03
 TILTED_RAD = 0.3
@@ -69,15 +69,12 @@ def steady(results: Path) -> str:
     cal = _json(results, "calibration.json")
     s = cal["steady"]
     flat = cal["map"]
-    df = lf.poses(results, [flat])
-    df["heading"] = heading(df, cal["heading_window_s"])
-    adv = advancement(df, cal["window_s"], heading_col="heading")
-    t = df["t"].to_numpy()
-    rows = []
-    for lo, hi in ((1.0, 1.5), (1.5, 2.0), (2.0, 2.5), (2.5, math.inf)):
-        m = (t >= lo) & (t < hi) & np.isfinite(adv)
-        span = f"{lo:g}-{hi:g} s" if math.isfinite(hi) else f"from {lo:g} s"
-        rows.append(f"{span} {adv[m].mean():.3f} m")
+    rows = [
+        f"{f'{lo:g}-{hi:g} s' if math.isfinite(hi) else f'from {lo:g} s'} {mean:.3f} m"
+        for lo, hi, mean, _ in lf.ramp_in(
+            lf.poses(results, [flat]), cal["window_s"], cal["heading_window_s"]
+        )
+    ]
     return (
         f"On this study: the steady start is **{cal['steady_start_s']:.2f} s** (median over "
         f"the {s['episodes']} episodes of the calibration map `{flat}` "

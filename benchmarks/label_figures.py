@@ -103,6 +103,19 @@ def heading_spread(df: pd.DataFrame, from_s: float, min_stride_m: float = 0.1) -
     return out
 
 
+def ramp_in(df: pd.DataFrame, window_s: float, stride_s: float) -> list[tuple]:
+    """(from, to, mean advancement, windows) of the windows starting in each span of
+    time: how far the robot walks while the gait ramps in and after."""
+    df = df.assign(heading=heading(df, stride_s))
+    adv = advancement(df, window_s, heading_col="heading")
+    t = df["t"].to_numpy()
+    out = []
+    for lo, hi in ((1.0, 1.5), (1.5, 2.0), (2.0, 2.5), (2.5, math.inf)):
+        m = (t >= lo) & (t < hi) & np.isfinite(adv)
+        out.append((lo, hi, float(adv[m].mean()), int(m.sum())))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", required=True, type=Path)
@@ -146,12 +159,8 @@ def main() -> None:
         print(name, json.dumps({k: round(v, 2) for k, v in spread.items()}))
 
     print("\n## ramp-in on the calibration map: mean advancement over the window by start time")
-    cal["heading"] = heading(cal, STRIDE_S)
-    adv = advancement(cal, a.window_s, heading_col="heading")
-    t = cal["t"].to_numpy()
-    for lo, hi in ((1.0, 1.5), (1.5, 2.0), (2.0, 2.5), (2.5, 99)):
-        m = (t >= lo) & (t < hi) & np.isfinite(adv)
-        print(f"t in [{lo}, {hi}): {adv[m].mean():.3f} m ({int(m.sum())} windows)")
+    for lo, hi, mean, n in ramp_in(cal, a.window_s, STRIDE_S):
+        print(f"t in [{lo}, {hi}): {mean:.3f} m ({n} windows)")
     calib = json.loads((r / "calibration.json").read_text())
     print(
         "calibration.json:",
