@@ -259,6 +259,22 @@ def _stages(results: Path) -> dict[str, dict]:
     return {r["rule"]: r for r in stage_table(results)}
 
 
+def _startup(results: Path) -> str:
+    from stage_cost import stage_table, startup_table
+
+    rows = stage_table(results)
+    st = startup_table(rows, 3)
+    total, cpu = sum(r["cpu_s"] for r in st), sum(r["cpu_s"] for r in rows)
+    top = ", ".join(
+        f"{r['rule']} {r['cpu_s']:.0f}" for r in sorted(st, key=lambda r: -r["cpu_s"])[:5]
+    )
+    return (
+        f"a floor of {total:.0f} CPU-s, {total / cpu:.0%} of the jobs' {cpu:,.0f} (target "
+        f"10%), measured when this table was written: {top} CPU-s; imports made inside the "
+        "stages' functions come on top"
+    )
+
+
 def _min_s(seconds: float) -> str:
     return f"{int(seconds // 60)} min {round(seconds % 60)} s"
 
@@ -308,6 +324,11 @@ def cost(results: Path) -> str:
             f"walks {c('navigate'):.0f} + tuning walks {c('plan_tune_walks'):.0f}, training "
             f"{c('train'):.0f}, evaluation {c('evaluate'):.0f}, traversability maps "
             f"{c('travmap'):.0f}, patches {c('patches'):.0f}",
+        ),
+        (
+            "the jobs' start-up (per rule, a process importing what its command's handler "
+            "imports, times its jobs: `stage_cost.py`)",
+            _startup(results),
         ),
         (
             "campaign",

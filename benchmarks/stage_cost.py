@@ -1,6 +1,8 @@
 """What a study's stages cost: CPU seconds, wall seconds and jobs per rule, from the
 `benchmark:` tables every rule writes (results/benchmarks/<rule>/...tsv), and the
-start-up cost of one job (a `krocktrav` process that imports its command and exits).
+start-up cost of the jobs: per rule, a process that imports what its command's handler
+imports and exits, times the rule's jobs (a floor: imports inside the stage's functions
+come on top).
 
     python benchmarks/stage_cost.py --results results [--startups 5]
 
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import re
 import subprocess
 import sys
 import time
@@ -38,6 +41,59 @@ def stage_table(results: Path) -> list[dict]:
     for row in rows.values():
         row["load"] /= row["jobs"]
     return sorted(rows.values(), key=lambda r: -r["wall_s"])
+
+
+def rule_commands(rules_dir: Path) -> dict[str, str]:
+    """Rule name -> the krocktrav command it runs (its `code("<command>")` input)."""
+    out: dict[str, str] = {}
+    for f in sorted(rules_dir.glob("*.smk")):
+        rule = None
+        for line in f.read_text().splitlines():
+            m = re.match(r"\s*(?:local)?rule (\w+):", line)
+            rule = m.group(1) if m else rule
+            m = re.search(r'code\("([\w-]+)"\)', line)
+            if m and rule:
+                out.setdefault(rule, m.group(1))
+    return out
+
+
+def import_cpu_s(command: str, n: int) -> float:
+    """CPU seconds (best of n) of a process that imports what `krocktrav <command>`'s
+    handler imports, and exits: the start-up floor of one of its jobs (imports made later,
+    inside the stage's functions, come on top)."""
+    import resource
+
+    from krocktrav import deps
+
+    imports = "".join(f"import {m}\n" for m in deps.handler_imports(command))
+    code = "import krocktrav.cli\n" + imports
+    best = float("inf")
+    for _ in range(n):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        best = min(best, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return best
+
+
+def startup_table(rows: list[dict], n: int) -> list[dict]:
+    """Per rule of `stage_table`'s rows, most jobs first: its command, the import CPU
+    seconds of one job and times its jobs."""
+    commands = rule_commands(Path(__file__).resolve().parents[1] / "workflow/rules")
+    out = []
+    for r in sorted(rows, key=lambda r: -r["jobs"]):
+        if r["rule"] in commands:
+            per = import_cpu_s(commands[r["rule"]], n)
+            out.append(
+                {
+                    "rule": r["rule"],
+                    "command": commands[r["rule"]],
+                    "jobs": r["jobs"],
+                    "per_job_s": per,
+                    "cpu_s": per * r["jobs"],
+                }
+            )
+    return out
 
 
 def startup_s(n: int) -> tuple[float, float]:
@@ -78,8 +134,22 @@ def main() -> None:
     if a.startups:
         wall, cpu = startup_s(a.startups)
         print(
-            f"\nstart-up of one job (`krocktrav --help`): {wall:.2f} s wall (best of "
-            f"{a.startups}), {cpu:.2f} CPU s; x {jobs} jobs = {cpu * jobs:.0f} CPU s"
+            f"\nstart-up of the command line (`krocktrav --help`): {wall:.2f} s wall (best "
+            f"of {a.startups}), {cpu:.2f} CPU s; x {jobs} jobs = {cpu * jobs:.0f} CPU s"
+        )
+        print("\n| rule | command | jobs | import CPU s per job | x jobs |")
+        print("|---|---|---|---|---|")
+        startups = startup_table(rows, a.startups)
+        for r in startups:
+            print(
+                f"| {r['rule']} | {r['command']} | {r['jobs']} | {r['per_job_s']:.2f} "
+                f"| {r['cpu_s']:.0f} |"
+            )
+        total = sum(r["cpu_s"] for r in startups)
+        cpu_all = sum(r["cpu_s"] for r in rows)
+        print(
+            f"\nstart-up floor (each job's imports): {total:.0f} CPU s, "
+            f"{total / cpu_all:.0%} of the jobs' {cpu_all:.0f} CPU s"
         )
 
 

@@ -98,3 +98,14 @@ print(krocktrav.__file__, len(k.joint_names), body.body_geometry(cfg["robot"]["u
     out = subprocess.run([py, "-c", probe], cwd=work, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-3000:]
     assert " 18 " in out.stdout
+
+
+def test_handler_imports_are_what_a_job_loads_before_its_work():
+    """benchmarks/stage_cost.py times each rule's start-up by importing these."""
+    assert deps.handler_imports("poses") == ["krocktrav.data", "krocktrav.data.poses"]
+    assert "krocktrav.learn.train" in deps.handler_imports("train")
+    # The closure holds every module that may run; the handler's own imports are the start.
+    closure = set(deps.command_modules("train"))
+    assert str(ROOT / "workflow/krocktrav/learn/train.py") in closure
+    with pytest.raises(KeyError):
+        deps.handler_imports("no-such-command")

@@ -418,3 +418,4 @@ def test_doc_figures_are_written_from_the_study(small_study, tmp_path):
     assert f"They agree on **{agreement['agree']} of the {agreement['cells']} cells**" in text
     jobs = len(list((results / "benchmarks").rglob("*.tsv")))
     assert f" CPU-s in {jobs} jobs: simulation " in text and "not timed" in text
+    assert "start-up" in text and "a floor of " in text

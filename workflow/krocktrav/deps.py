@@ -132,6 +132,12 @@ def command_modules(command: str) -> list[str]:
     return list(_command_files(command))
 
 
+def handler_imports(command: str) -> list[str]:
+    """The package modules the handler of `krocktrav <command>` imports itself: what a job
+    of it loads before it does any work (their module-level imports in turn)."""
+    return sorted(_imports(_handlers()[command]))
+
+
 @functools.cache
 def _command_files(command: str) -> tuple[str, ...]:
     files: set[Path] = set()
