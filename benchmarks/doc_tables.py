@@ -259,7 +259,7 @@ def _stages(results: Path) -> dict[str, dict]:
     return {r["rule"]: r for r in stage_table(results)}
 
 
-def _startup(results: Path) -> str:
+def _startup(results: Path, study_cpu: float | None) -> str:
     from stage_cost import stage_table, startup_table
 
     rows = stage_table(results)
@@ -268,10 +268,11 @@ def _startup(results: Path) -> str:
     top = ", ".join(
         f"{r['rule']} {r['cpu_s']:.0f}" for r in sorted(st, key=lambda r: -r["cpu_s"])[:5]
     )
+    whole = f"{total / study_cpu:.0%} of the study's {study_cpu:,.0f}, " if study_cpu else ""
     return (
-        f"a floor of {total:.0f} CPU-s, {total / cpu:.0%} of the jobs' {cpu:,.0f} (target "
-        f"10%), measured when this table was written: {top} CPU-s; imports made inside the "
-        "stages' functions come on top"
+        f"a floor of {total:.0f} CPU-s: {whole}{total / cpu:.0%} of the jobs' {cpu:,.0f} "
+        f"(target 10%), measured when this table was written: {top} CPU-s; imports made "
+        "inside the stages' functions come on top"
     )
 
 
@@ -305,7 +306,8 @@ def cost(results: Path) -> str:
             f"(budget 30 min)"
         )
     else:
-        total = "not timed (run `benchmarks/fresh_clone.sh`)"
+        f, total = {}, "not timed (run `benchmarks/fresh_clone.sh`)"
+    study_cpu = f.get("study_cpu_s")
     ep = lf.episodes(results)
     probe_maps = set(ep.loc[ep["spawn"] == "cells", "map"])
     study_ep = ep[~ep["map"].isin(probe_maps)]
@@ -326,9 +328,18 @@ def cost(results: Path) -> str:
             f"{c('travmap'):.0f}, patches {c('patches'):.0f}",
         ),
         (
+            "the study's whole CPU (Snakemake and every job, `benchmarks/fresh_clone.sh`)",
+            f"{study_cpu:,.0f} CPU-s, {study_cpu / f['study_s'] / f['cpus']:.0%} of "
+            f"{f['cpus']} cores over the study; beyond the jobs' benchmarks: "
+            f"{study_cpu - cpu:,.0f} (Snakemake's own process, and jobs shorter than the "
+            "benchmarks' one-second sampling)"
+            if study_cpu
+            else "not recorded (run `benchmarks/fresh_clone.sh`)",
+        ),
+        (
             "the jobs' start-up (per rule, a process importing what its command's handler "
             "imports, times its jobs: `stage_cost.py`)",
-            _startup(results),
+            _startup(results, study_cpu),
         ),
         (
             "campaign",
@@ -352,6 +363,23 @@ def cost(results: Path) -> str:
             f"{w('plan_tune_walks'):.0f} s",
         ),
     ]
+    if "small_s" in f:
+        rows.append(
+            (
+                "small config (`tests/configs/small.yaml`, in the same clone after the study)",
+                f"{_min_s(f['small_s'])} ({f['small_jobs']} jobs)",
+            )
+        )
+    if "tests_s" in f:
+        ok = "" if f["tests_rc"] == 0 else f", exit status {f['tests_rc']}"
+        rows.append(
+            (
+                "test suite (the README's test command, `.ci/run`, in another fresh clone "
+                "after the study)",
+                f"{_min_s(f['tests_s'])} with install and cluster start{ok}: "
+                f"{f.get('tests_line', '')} (budget 15 min)",
+            )
+        )
     out = ["| what | figure |", "|---|---|"]
     out += [f"| {k} | {v} |" for k, v in rows]
     return "\n".join(out)

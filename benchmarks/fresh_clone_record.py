@@ -1,6 +1,8 @@
 """Record a timed fresh-clone study (benchmarks/fresh_clone.sh) in
 results/benchmarks/fresh_clone.json: install and study seconds, date, commit, cores and
-the load average before it began."""
+the load average before it began, the study's whole CPU (Snakemake and every job), the
+small config's time and the test command's (its time, exit status and pytest's last
+line)."""
 
 from __future__ import annotations
 
@@ -8,10 +10,19 @@ import argparse
 import datetime
 import json
 import os
+import re
 import subprocess
 from pathlib import Path
 
 from krocktrav.files import write_json
+
+
+def times_cpu_s(line: str) -> float:
+    """User plus system seconds of a line of bash's `times` ('0m12.5s 1m3.25s')."""
+    parts = re.findall(r"(\d+)m([\d.]+)s", line)
+    if len(parts) != 2:
+        raise ValueError(f"not a line of bash's `times` (user and system): {line!r}")
+    return sum(int(m) * 60 + float(s) for m, s in parts)
 
 
 def main() -> None:
@@ -19,6 +30,13 @@ def main() -> None:
     p.add_argument("--install-s", type=int, required=True)
     p.add_argument("--study-s", type=int, required=True)
     p.add_argument("--load-before", required=True)
+    p.add_argument("--cpu-before", help="`times`' children line before the study")
+    p.add_argument("--cpu-after", help="... and after it")
+    p.add_argument("--small-s", type=int, help="the small config's study, seconds")
+    p.add_argument("--small-jobs", type=int, help="... and its jobs")
+    p.add_argument("--tests-s", type=int, help="the README's test command, seconds")
+    p.add_argument("--tests-rc", type=int, help="... its exit status")
+    p.add_argument("--tests-line", help="... and pytest's summary line")
     p.add_argument("--results", default="results")
     p.add_argument("--date", default=datetime.date.today().isoformat())
     a = p.parse_args()
@@ -34,6 +52,13 @@ def main() -> None:
         "cpus": os.cpu_count(),
         "load_before": a.load_before,
     }
+    if a.cpu_before and a.cpu_after:
+        rec["study_cpu_s"] = round(times_cpu_s(a.cpu_after) - times_cpu_s(a.cpu_before), 1)
+    for key in ("small_s", "small_jobs", "tests_s", "tests_rc"):
+        if getattr(a, key) is not None:
+            rec[key] = getattr(a, key)
+    if a.tests_line:
+        rec["tests_line"] = a.tests_line.strip("= ")
     write_json(out, rec)
     print(json.dumps(rec))
 

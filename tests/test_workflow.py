@@ -419,3 +419,34 @@ def test_doc_figures_are_written_from_the_study(small_study, tmp_path):
     jobs = len(list((results / "benchmarks").rglob("*.tsv")))
     assert f" CPU-s in {jobs} jobs: simulation " in text and "not timed" in text
     assert "start-up" in text and "a floor of " in text
+
+
+def test_the_fresh_clone_record_holds_the_study_cpu(tmp_path):
+    """benchmarks/fresh_clone.sh hands bash's `times` before and after the study to the
+    record: the study's whole CPU is the growth of user plus system time."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    args = ["--install-s", "100", "--study-s", "1300", "--load-before", "0.05"]
+    args += ["--cpu-before", "0m1.500s 0m0.250s", "--cpu-after", "40m10.750s 1m2.000s"]
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks/fresh_clone_record.py"), *args]
+        + ["--results", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    rec = json.loads((tmp_path / "benchmarks/fresh_clone.json").read_text())
+    assert rec["study_cpu_s"] == pytest.approx(2410.75 + 62.0 - 1.75)
+    assert rec["study_s"] == 1300 and rec["install_s"] == 100
+    bad = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks/fresh_clone_record.py"), *args[:6]]
+        + ["--cpu-before", "soon", "--cpu-after", "later", "--results", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert bad.returncode != 0 and "not a line of bash's `times`" in bad.stderr

@@ -73,11 +73,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--drops", nargs="+", required=True, help=".drops.json files")
     s.add_argument("--out", required=True, help="CSV")
 
-    s = cmd("trajectories", commands.trajectories, "paths over a map coloured by advancement")
-    s.add_argument("--heightmap", required=True)
-    s.add_argument("--advancement", nargs="+", required=True)
+    s = cmd("trajectories", commands.trajectories, "paths over maps coloured by advancement")
+    s.add_argument("--maps", nargs="+", required=True, help="map names")
+    s.add_argument("--heightmap", nargs="+", required=True, help="one per map, in order")
+    s.add_argument(
+        "--advancement", nargs="+", required=True, help="tables (their `map` column says whose)"
+    )
     s.add_argument("--config", required=True, help="JSON or YAML: advancement.window_s")
-    s.add_argument("--out", required=True)
+    s.add_argument("--out", nargs="+", required=True, help="one PNG per map, in order")
 
     s = cmd("calibrate", commands.calibrate, "flat-ground advancement per window")
     s.add_argument("--config", required=True)

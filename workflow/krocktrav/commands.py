@@ -64,7 +64,7 @@ def trajectories(a):
     from krocktrav.data import trajectories
 
     window_s = config.load(a.config)["advancement"]["window_s"]
-    trajectories.trajectories(a.heightmap, a.advancement, a.out, window_s)
+    trajectories.draw_maps(a.maps, a.heightmap, a.advancement, a.out, window_s)
 
 
 def calibrate(a):

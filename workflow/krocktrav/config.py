@@ -22,8 +22,18 @@ SCHEMA = resources.files("krocktrav") / "schemas" / "config.schema.yaml"
 __all__ = ["ConfigError", "default", "load", "validate", "sweep_points", "typed_overrides"]
 
 
+# libyaml: the pure-Python loader took 70 ms of every job's start-up for the schema alone.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+@functools.cache
+def _schema_text_parsed() -> dict:
+    return yaml.load(SCHEMA.read_text(), Loader=_LOADER)
+
+
 def _schema() -> dict:
-    return yaml.safe_load(SCHEMA.read_text())
+    """The config schema (a copy: callers may change it)."""
+    return copy.deepcopy(_schema_text_parsed())
 
 
 def default(*keys: str) -> Any:
@@ -304,7 +314,7 @@ def load(path: str | os.PathLike) -> dict:
     if not path.exists():
         raise ConfigError(f"{path}: config file does not exist")
     try:
-        raw = yaml.safe_load(path.read_text()) or {}
+        raw = yaml.load(path.read_text(), Loader=_LOADER) or {}
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML: {e}") from e
     return validate(raw, str(path))

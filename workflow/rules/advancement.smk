@@ -57,32 +57,39 @@ rule drops_summary:
 
 
 rule trajectories:
+    # One job draws every map's picture: a figure costs a fraction of a second and leads
+    # nowhere, while a job per map paid a process with pandas and matplotlib 45 times.
     input:
         code=code("trajectories"),
-        heights=f"{R}/terrain/{{map}}.npy",
-        meta=f"{R}/terrain/{{map}}.json",
-        advancement=lambda w: expand(
-            f"{R}/advancement/{w.map}/seed{{seed}}.parquet", seed=seeds(w.map)
+        heights=expand(f"{R}/terrain/{{map}}.npy", map=STUDY_MAPS),
+        meta=expand(f"{R}/terrain/{{map}}.json", map=STUDY_MAPS),
+        advancement=expand(
+            f"{R}/advancement/{{map}}/seed{{seed}}.parquet", zip, **ADVANCEMENT_JOBS
         ),
     output:
-        report(
-            f"{R}/figures/trajectories/{{map}}.png",
-            caption="../report/trajectories.rst",
-            category="2. Simulation",
-            labels={"map": "{map}"},
-        ),
+        [
+            report(
+                f"{R}/figures/trajectories/{m}.png",
+                caption="../report/trajectories.rst",
+                category="2. Simulation",
+                labels={"map": m},
+            )
+            for m in STUDY_MAPS
+        ],
     log:
-        f"{R}/logs/trajectories/{{map}}.log",
+        f"{R}/logs/trajectories.log",
     benchmark:
-        f"{R}/benchmarks/trajectories/{{map}}.tsv"
+        f"{R}/benchmarks/trajectories.tsv"
     group:
-        "sim"
+        "post"
     shadow:
         SHADOW
     conda:
         "../../envs/data.yaml"
     params:
-        cfg=cfg("advancement"),
+        cfg=cfg_keys({"advancement": ["window_s"]}),
+        maps=" ".join(shlex.quote(m) for m in STUDY_MAPS),
     shell:
-        "krocktrav trajectories --heightmap {input.heights:q} --advancement {input.advancement:q}"
-        " --config {params.cfg} --out {output:q} > {log:q} 2>&1"
+        "krocktrav trajectories --maps {params.maps} --heightmap {input.heights:q}"
+        " --advancement {input.advancement:q} --config {params.cfg} --out {output:q}"
+        " > {log:q} 2>&1"

@@ -5,24 +5,53 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from krocktrav.errors import DataError
 from krocktrav.figures import pyplot, save_figure
 from krocktrav.files import read_parquet
 from krocktrav.world.heightmap import Heightmap
 
 
+def draw_maps(
+    maps: list[str],
+    heightmap_paths: list[str],
+    advancement_parquets: list[str],
+    out_pngs: list[str],
+    window_s: float | None = None,
+) -> None:
+    """`trajectories` of several maps in one process: the i-th map's heights and picture
+    are the i-th of each list; each advancement table goes to the map its `map` column
+    names."""
+    if not len(maps) == len(heightmap_paths) == len(out_pngs):
+        raise DataError(
+            f"trajectories: {len(maps)} maps, {len(heightmap_paths)} heightmaps and "
+            f"{len(out_pngs)} pictures: expected one of each per map"
+        )
+    by_map: dict[str, list[pd.DataFrame]] = {m: [] for m in maps}
+    for p in advancement_parquets:
+        df = read_parquet(p)
+        unknown = sorted(set(df["map"].astype(str)) - set(by_map))
+        if unknown:
+            raise DataError(f"{p}: holds map(s) {unknown}, none of {sorted(by_map)}")
+        for name, part in df.groupby(df["map"].astype(str)):
+            by_map[name].append(part)
+    for m, h, out in zip(maps, heightmap_paths, out_pngs, strict=True):
+        trajectories(h, by_map[m], out, window_s)
+
+
 def trajectories(
     heightmap_path: str,
-    advancement_parquets: list[str],
+    advancement: list[str | pd.DataFrame],
     out_png: str,
     window_s: float | None = None,
 ) -> None:
-    """Every cleaned path of one map over its hillshade, coloured by advancement."""
+    """Every cleaned path of one map over its hillshade, coloured by advancement
+    (`advancement`: its tables, as files or frames)."""
     plt = pyplot()
 
     from krocktrav.world.preview import hillshade
 
     hm = Heightmap.load(heightmap_path)
-    frames = [read_parquet(p) for p in advancement_parquets]
+    frames = [read_parquet(p) if not isinstance(p, pd.DataFrame) else p for p in advancement]
     df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     xmin, xmax, ymin, ymax = hm.bounds
     aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)
