@@ -271,3 +271,47 @@ def test_training_run_pages_tell_the_truth(tmp_path):
     assert run.data.metrics["test_auc_mean"] == 0.91
     assert run.data.metrics["selected_val_auc"] == pytest.approx(result["val_auc"])
     assert run.data.tags["krocktrav.selected"] == "p3 (cnn)"
+
+
+def _log_same_dataset(uri: str, experiment_id: str, barrier) -> str:
+    """One training job's part of the race below: a run that logs the shared dataset."""
+    import mlflow
+    import pandas as pd
+
+    from krocktrav.learn import tracking
+
+    mlflow.set_tracking_uri(uri)
+    data = tracking.dataset(pd.DataFrame({"map": ["a"] * 6, "label": [0, 1] * 3}), "train")
+    with mlflow.start_run(experiment_id=experiment_id):
+        barrier.wait()  # every job logs at the same moment, as parallel trainings do
+        try:
+            tracking.log_input(data, "training")
+            return "ok"
+        except Exception as e:
+            return f"{type(e).__name__}: {e}"[:200]
+
+
+def test_training_jobs_that_log_the_same_dataset_at_once_all_succeed(tmp_path):
+    """Parallel trainings log one dataset: each finds it missing and inserts it, and all but
+    one hit the store's unique (experiment, name, digest) (seen in a fresh-clone study; plain
+    mlflow.log_input failed 5 of 6 such jobs here). log_input links the existing row."""
+    import multiprocessing
+    import sqlite3
+    from concurrent.futures import ProcessPoolExecutor
+
+    import mlflow
+
+    db = tmp_path / "mlflow.db"
+    uri = f"sqlite:///{db}"
+    mlflow.set_tracking_uri(uri)
+    experiment = mlflow.create_experiment("race")
+    n = 4
+    ctx = multiprocessing.get_context("spawn")  # a fork would share the parent's engine
+    with ctx.Manager() as manager, ProcessPoolExecutor(n, mp_context=ctx) as pool:
+        barrier = manager.Barrier(n, timeout=120)
+        outcomes = list(pool.map(_log_same_dataset, [uri] * n, [experiment] * n, [barrier] * n))
+    assert outcomes == ["ok"] * n
+    with sqlite3.connect(db) as con:
+        assert con.execute("select count(*) from datasets").fetchone() == (1,)
+        links = con.execute("select count(*) from inputs where destination_type = 'RUN'")
+        assert links.fetchone() == (n,)

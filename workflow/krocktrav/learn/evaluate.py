@@ -143,7 +143,7 @@ def _log_run(study_json, chosen, test, result, out_figure, out_json) -> None:
     with tracking.child_run(
         study, f"evaluate {name}", {"krocktrav.role": "evaluation", "krocktrav.map": name}
     ):
-        mlflow.log_input(ds, context="test")
+        tracking.log_input(ds, "test")
         mlflow.log_params({"map": name, "selected": chosen["point"], "samples": result["samples"]})
         sel = result["models"][chosen["point"]]
         keys = [*LOGGED, "ece_before", "auc_lo", "auc_hi"]

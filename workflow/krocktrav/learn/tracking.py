@@ -387,6 +387,27 @@ def _pins(*names: str) -> list[str]:
     return [f"{n}=={version(n)}" for n in names]
 
 
+def log_input(data, context: str, tries: int = 5) -> None:
+    """mlflow.log_input, safe against a sibling job: two training jobs that log the same
+    dataset at once both find it missing and both insert it, and the second insert fails
+    on the store's unique (experiment, name, digest). Tried again, the dataset is found
+    and only linked to this run."""
+    import time
+
+    import mlflow
+    from mlflow.exceptions import MlflowException
+
+    for attempt in range(tries):
+        try:
+            mlflow.log_input(data, context=context)
+            return
+        except MlflowException as e:
+            if "UNIQUE constraint failed" not in str(e) or attempt == tries - 1:
+                raise
+            log.warning("dataset %s logged by another job at once; linking it", data.name)
+            time.sleep(0.2 * (attempt + 1))
+
+
 @contextlib.contextmanager
 def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val_set, fraction):
     """A child run of the study for one model being trained (ends FAILED on an error)."""
@@ -428,8 +449,8 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
                 "patch_pixels": train_set.shape[-1],
             }
         )
-        mlflow.log_input(train_data, context="training")
-        mlflow.log_input(val_data, context="validation")
+        log_input(train_data, "training")
+        log_input(val_data, "validation")
         yield TrainingRun(run.info.run_id, name)
 
 
