@@ -372,6 +372,8 @@ def cost(results: Path) -> str:
         )
     if "tests_s" in f:
         ok = "" if f["tests_rc"] == 0 else f", exit status {f['tests_rc']}"
+        at = f.get("tests_commit", f["commit"])
+        ok += f", commit {at}" if at != f["commit"] else ""
         rows.append(
             (
                 "test suite (the README's test command, `.ci/run`, in another fresh clone "

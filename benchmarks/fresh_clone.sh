@@ -16,10 +16,13 @@ s=$(date +%s)
 python3.11 -m venv .venv && .venv/bin/pip install -q -e . >install.log 2>&1
 m=$(date +%s)
 # `times`' second line: the CPU of this shell's finished children (Snakemake, and through
-# it every job); its growth over the study is the study's whole CPU.
-before=$(times | tail -1)
+# it every job); its growth over the study is the study's whole CPU. Run in this shell
+# (a redirect, not $(...): a subshell would report its own children, none).
+times >"$d/times_before"
 .venv/bin/snakemake --cores all >study.log 2>&1
-after=$(times | tail -1)
+times >"$d/times_after"
+before=$(tail -1 "$d/times_before")
+after=$(tail -1 "$d/times_after")
 e=$(date +%s)
 args=(--install-s $((m - s)) --study-s $((e - m)) --load-before "$load")
 args+=(--cpu-before "$before" --cpu-after "$after")
@@ -33,6 +36,7 @@ if [[ ${KROCK_FRESH_TESTS:-1} != 0 ]]; then
     rc=0
     (cd "$d/tests" && CI=true bash .ci/run >"$d/tests.log" 2>&1) || rc=$?
     args+=(--tests-s $(($(date +%s) - t0)) --tests-rc "$rc")
+    args+=(--tests-commit "$(git -C "$d/tests" rev-parse --short HEAD)")
     args+=(--tests-line "$(grep -E '^=+ .*(passed|failed|error)' "$d/tests.log" | tail -1)")
 fi
 .venv/bin/python benchmarks/fresh_clone_record.py "${args[@]}"

@@ -278,14 +278,14 @@ def _log_same_dataset(uri: str, experiment_id: str, barrier) -> str:
     import mlflow
     import pandas as pd
 
-    from krocktrav.learn import tracking
+    from krocktrav.learn import datasets
 
     mlflow.set_tracking_uri(uri)
-    data = tracking.dataset(pd.DataFrame({"map": ["a"] * 6, "label": [0, 1] * 3}), "train")
+    data = datasets.dataset(pd.DataFrame({"map": ["a"] * 6, "label": [0, 1] * 3}), "train")
     with mlflow.start_run(experiment_id=experiment_id):
         barrier.wait()  # every job logs at the same moment, as parallel trainings do
         try:
-            tracking.log_input(data, "training")
+            datasets.log_input(data, "training")
             return "ok"
         except Exception as e:
             return f"{type(e).__name__}: {e}"[:200]
@@ -294,7 +294,7 @@ def _log_same_dataset(uri: str, experiment_id: str, barrier) -> str:
 def test_training_jobs_that_log_the_same_dataset_at_once_all_succeed(tmp_path):
     """Parallel trainings log one dataset: each finds it missing and inserts it, and all but
     one hit the store's unique (experiment, name, digest) (seen in a fresh-clone study; plain
-    mlflow.log_input failed 5 of 6 such jobs here). log_input links the existing row."""
+    mlflow.log_input failed 5 of 6 such jobs here). datasets.log_input links the existing row."""
     import multiprocessing
     import sqlite3
     from concurrent.futures import ProcessPoolExecutor

@@ -352,12 +352,12 @@ def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy)
         "simulate": seeds,
         "poses": seeds,
         "advancement": seeds,
-        "trajectories": 1,
         "patches": 1,
         "test_set": 1,
         "evaluate": 1,
         "travmap": 2,
         # Leaves that gather every test map (none is upstream of the model).
+        "trajectories": 1,  # one job draws every study map
         "contact_sheet": 1,
         "drops_summary": 1,
         "dataset_card": 1,
@@ -399,6 +399,7 @@ def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy)
 
 
 AGGREGATES = (
+    "trajectories",
     "contact_sheet",
     "drops_summary",
     "dataset_card",

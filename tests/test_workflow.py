@@ -442,6 +442,23 @@ def test_the_fresh_clone_record_holds_the_study_cpu(tmp_path):
     rec = json.loads((tmp_path / "benchmarks/fresh_clone.json").read_text())
     assert rec["study_cpu_s"] == pytest.approx(2410.75 + 62.0 - 1.75)
     assert rec["study_s"] == 1300 and rec["install_s"] == 100
+    # A rerun of the tests alone updates their figures and keeps the study's.
+    tests = ["--tests-s", "700", "--tests-rc", "0", "--tests-line", "== 9 passed in 1s =="]
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks/fresh_clone_record.py"), "--update", *tests]
+        + ["--tests-commit", "abc1234", "--results", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    again = json.loads((tmp_path / "benchmarks/fresh_clone.json").read_text())
+    assert again == rec | {
+        "tests_s": 700,
+        "tests_rc": 0,
+        "tests_line": "9 passed in 1s",
+        "tests_commit": "abc1234",
+    }
     bad = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks/fresh_clone_record.py"), *args[:6]]
         + ["--cpu-before", "soon", "--cpu-after", "later", "--results", str(tmp_path)],

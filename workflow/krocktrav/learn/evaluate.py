@@ -135,15 +135,15 @@ def run(
 def _log_run(study_json, chosen, test, result, out_figure, out_json) -> None:
     import mlflow
 
-    from krocktrav.learn import tracking
+    from krocktrav.learn import datasets, tracking
 
     study = tracking.open_study(study_json)
     name = result["map"]
-    ds = tracking.dataset(test.samples, f"test_{name}")
+    ds = datasets.dataset(test.samples, f"test_{name}")
     with tracking.child_run(
         study, f"evaluate {name}", {"krocktrav.role": "evaluation", "krocktrav.map": name}
     ):
-        tracking.log_input(ds, "test")
+        datasets.log_input(ds, "test")
         mlflow.log_params({"map": name, "selected": chosen["point"], "samples": result["samples"]})
         sel = result["models"][chosen["point"]]
         keys = [*LOGGED, "ece_before", "auc_lo", "auc_hi"]

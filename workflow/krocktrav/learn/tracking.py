@@ -31,6 +31,7 @@ import numpy as np
 
 from krocktrav.errors import KrockError
 from krocktrav.files import read_json, write_json
+from krocktrav.learn.datasets import dataset, log_input
 
 log = logging.getLogger(__name__)
 
@@ -284,18 +285,6 @@ def finite(m: dict) -> dict[str, float]:
     }
 
 
-def dataset(samples, name: str, source: str | None = None):
-    """A split table as an MLflow dataset (digest of its rows; no patches are copied)."""
-    import warnings
-
-    import mlflow
-
-    cols = [c for c in ("map", "seed", "episode", "t", "index", "label") if c in samples]
-    with warnings.catch_warnings():  # "integer columns cannot hold NaN": ours never do
-        warnings.simplefilter("ignore", UserWarning)
-        return mlflow.data.from_pandas(samples[cols], source=source, name=name, targets="label")
-
-
 class TrainingRun:
     def __init__(self, run_id: str, name: str = "model"):
         self.run_id, self.name = run_id, name
@@ -385,27 +374,6 @@ def _pins(*names: str) -> list[str]:
     from importlib.metadata import version
 
     return [f"{n}=={version(n)}" for n in names]
-
-
-def log_input(data, context: str, tries: int = 5) -> None:
-    """mlflow.log_input, safe against a sibling job: two training jobs that log the same
-    dataset at once both find it missing and both insert it, and the second insert fails
-    on the store's unique (experiment, name, digest). Tried again, the dataset is found
-    and only linked to this run."""
-    import time
-
-    import mlflow
-    from mlflow.exceptions import MlflowException
-
-    for attempt in range(tries):
-        try:
-            mlflow.log_input(data, context=context)
-            return
-        except MlflowException as e:
-            if "UNIQUE constraint failed" not in str(e) or attempt == tries - 1:
-                raise
-            log.warning("dataset %s logged by another job at once; linking it", data.name)
-            time.sleep(0.2 * (attempt + 1))
 
 
 @contextlib.contextmanager
