@@ -22,18 +22,19 @@ SCHEMA = resources.files("krocktrav") / "schemas" / "config.schema.yaml"
 __all__ = ["ConfigError", "default", "load", "validate", "sweep_points", "typed_overrides"]
 
 
-# libyaml: the pure-Python loader took 70 ms of every job's start-up for the schema alone.
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+# libyaml where installed: the pure-Python loader took 70 ms of every job's start-up for
+# the schema alone, and kept the map catalog slow (world.spec reads specs with it too).
+YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 @functools.cache
-def _schema_text_parsed() -> dict:
-    return yaml.load(SCHEMA.read_text(), Loader=_LOADER)
+def _parsed_schema() -> dict:
+    return yaml.load(SCHEMA.read_text(), Loader=YAML_LOADER)
 
 
 def _schema() -> dict:
     """The config schema (a copy: callers may change it)."""
-    return copy.deepcopy(_schema_text_parsed())
+    return copy.deepcopy(_parsed_schema())
 
 
 def default(*keys: str) -> Any:
@@ -314,7 +315,7 @@ def load(path: str | os.PathLike) -> dict:
     if not path.exists():
         raise ConfigError(f"{path}: config file does not exist")
     try:
-        raw = yaml.load(path.read_text(), Loader=_LOADER) or {}
+        raw = yaml.load(path.read_text(), Loader=YAML_LOADER) or {}
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML: {e}") from e
     return validate(raw, str(path))

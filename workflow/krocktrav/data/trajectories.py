@@ -29,10 +29,11 @@ def draw_maps(
     by_map: dict[str, list[pd.DataFrame]] = {m: [] for m in maps}
     for p in advancement_parquets:
         df = read_parquet(p)
-        unknown = sorted(set(df["map"].astype(str)) - set(by_map))
+        names = df["map"].astype(str)
+        unknown = sorted(set(names) - set(by_map))
         if unknown:
             raise DataError(f"{p}: holds map(s) {unknown}, none of {sorted(by_map)}")
-        for name, part in df.groupby(df["map"].astype(str)):
+        for name, part in df.groupby(names):
             by_map[name].append(part)
     for m, h, out in zip(maps, heightmap_paths, out_pngs, strict=True):
         trajectories(h, by_map[m], out, window_s)
@@ -40,18 +41,17 @@ def draw_maps(
 
 def trajectories(
     heightmap_path: str,
-    advancement: list[str | pd.DataFrame],
+    frames: list[pd.DataFrame],
     out_png: str,
     window_s: float | None = None,
 ) -> None:
-    """Every cleaned path of one map over its hillshade, coloured by advancement
-    (`advancement`: its tables, as files or frames)."""
+    """Every cleaned path of one map (its advancement tables) over its hillshade, coloured
+    by advancement."""
     plt = pyplot()
 
     from krocktrav.world.preview import hillshade
 
     hm = Heightmap.load(heightmap_path)
-    frames = [read_parquet(p) if not isinstance(p, pd.DataFrame) else p for p in advancement]
     df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     xmin, xmax, ymin, ymax = hm.bounds
     aspect = (ymax - ymin) / max(xmax - xmin, 1e-9)

@@ -23,12 +23,12 @@ from typing import Any
 import jsonschema
 import yaml
 
+from krocktrav.config import YAML_LOADER
 from krocktrav.errors import SpecError
 from krocktrav.world.dem import IMPORT_SUFFIXES, resolve_file
 from krocktrav.world.families import FAMILIES, REQUIRED, Param
 from krocktrav.world.heightmap import MAX_GENERATED_SAMPLES
 
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml keeps catalog() fast
 # A map name reaches file paths, wildcards and shell lines: letters, digits, '_', '-', and
 # '.' (height scales such as _x1.5), starting with a letter or digit.
 NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
@@ -279,7 +279,7 @@ def load_spec(spec_path: str | os.PathLike, _stack: tuple[Path, ...] = ()) -> di
     if not spec_path.is_file():
         raise SpecError(f"{spec_path}: map spec does not exist")
     try:
-        spec = yaml.load(spec_path.read_text(), Loader=_LOADER)
+        spec = yaml.load(spec_path.read_text(), Loader=YAML_LOADER)
     except (yaml.YAMLError, UnicodeDecodeError) as e:
         raise SpecError(f"{spec_path}: not valid YAML: {e}") from e
     return _validate(spec, spec_path, "", _stack)
