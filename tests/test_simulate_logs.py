@@ -129,7 +129,7 @@ def test_tilt_ends_the_episode_and_the_pose_table_says_why(bumpy, cfg, tmp_path)
     tight = {**cfg, "simulation": {**cfg["simulation"], "max_tilt_rad": 0.02}}
     out = tmp_path / "tilted.mcap"
     run_job(tight, "bumpy", str(bumpy), 7, str(out))
-    df = mcap_to_parquet(str(out), str(tmp_path / "tilted.parquet"))
+    df = mcap_to_parquet(str(out), str(tmp_path / "tilted.parquet")).to_pandas()
     _, meta = read_mcap(out)
     from krocktrav.data.advancement import tilt
 

@@ -12,7 +12,13 @@ import logging
 import os
 import sys
 
-from krocktrav import commands
+# Each command is one workflow job on one core (torch's threads come from --threads).
+# OpenBLAS, loaded with numpy, otherwise starts a thread per core at import: ~0.1 CPU-s
+# of every job's start-up (480 jobs in the default study), spent before any work and
+# again spinning between calls. A user's own setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from krocktrav import commands  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:

@@ -1,16 +1,25 @@
-"""MCAP -> Parquet: one row per logged pose, typed columns (docs/formats.md)."""
+"""MCAP -> Parquet: one row per logged pose, typed columns (docs/formats.md).
+
+Built on pyarrow, without pandas: this runs once per simulation job (62 in the default
+study), and pandas' import was half of each job's start-up. `read_mcap` still gives a
+DataFrame to callers that want one.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+import pyarrow as pa
 
 from krocktrav.errors import DataError, MissingFileError
 from krocktrav.files import write_parquet
 from krocktrav.sim.topics import END_REASONS, JOINT_TOPIC, POSE_TOPIC
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class LogError(DataError):
@@ -40,6 +49,12 @@ def _euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def read_mcap(path: str | os.PathLike) -> tuple[pd.DataFrame, dict]:
     """Poses and joints of one simulation MCAP as a DataFrame, plus its metadata records."""
+    table, meta = read_mcap_table(path)
+    return table.to_pandas(), meta
+
+
+def read_mcap_table(path: str | os.PathLike) -> tuple[pa.Table, dict]:
+    """Poses and joints of one simulation MCAP as an Arrow table, plus its metadata."""
     from mcap.reader import make_reader
 
     try:
@@ -64,10 +79,18 @@ def read_mcap(path: str | os.PathLike) -> tuple[pd.DataFrame, dict]:
     for key in ("job", "robot", "episodes"):
         if key not in meta:
             raise LogError(f"{path}: MCAP has no '{key}' metadata record (truncated or foreign?)")
-    return _to_frame(path, poses, joints, meta), meta
+    return _to_table(path, poses, joints, meta), meta
 
 
-def _to_frame(path, poses, joints, meta) -> pd.DataFrame:
+def _dictionary(codes: np.ndarray, categories: list[str]) -> pa.DictionaryArray:
+    """A string column with fixed categories, as pandas writes a Categorical (int8 codes,
+    large_string values), so that the Parquet bytes match what readers always got."""
+    return pa.DictionaryArray.from_arrays(
+        pa.array(codes.astype(np.int8)), pa.array(categories, pa.large_string())
+    )
+
+
+def _to_table(path, poses, joints, meta) -> pa.Table:
     if not poses:
         raise LogError(f"{path}: MCAP holds no {POSE_TOPIC} messages")
     p = np.array(poses, dtype=np.float64)
@@ -82,28 +105,22 @@ def _to_frame(path, poses, joints, meta) -> pd.DataFrame:
     unknown = sorted(set(reasons) - set(END_REASONS))
     if unknown:
         raise LogError(f"{path}: episodes end for unknown reasons {unknown}; known {END_REASONS}")
-    df = pd.DataFrame(
-        {
-            "episode": ep.astype(np.int32),
-            "t": (log_ns - starts[ep]) / 1e9,
-            "x": p[:, 1],
-            "y": p[:, 2],
-            "z": p[:, 3],
-            "qx": p[:, 4],
-            "qy": p[:, 5],
-            "qz": p[:, 6],
-            "qw": p[:, 7],
-            "roll": roll,
-            "pitch": pitch,
-            "yaw": yaw,
-            # Why the pose's episode ended, and when: cleaning labels the windows that
-            # reach a flip (docs/formats.md).
-            "end_reason": pd.Categorical(
-                np.array(reasons, dtype=object)[ep], categories=list(END_REASONS)
-            ),
-            "end_s": np.array([e["end_s"] for e in episodes], np.float64)[ep],
-        }
-    )
+    code = {r: i for i, r in enumerate(END_REASONS)}
+    reason_codes = np.array([code[r] for r in reasons], np.int8)[ep]
+    cols = {
+        "map": _dictionary(np.zeros(len(p), np.int8), [meta["job"]["map"]]),
+        "seed": pa.array(np.full(len(p), meta["job"]["seed"], np.int32)),
+        "episode": pa.array(ep.astype(np.int32)),
+        "t": pa.array((log_ns - starts[ep]) / 1e9),
+        **{k: pa.array(p[:, i]) for i, k in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw"), 1)},
+        "roll": pa.array(roll),
+        "pitch": pa.array(pitch),
+        "yaw": pa.array(yaw),
+        # Why the pose's episode ended, and when: cleaning labels the windows that reach
+        # a flip (docs/formats.md).
+        "end_reason": _dictionary(reason_codes, list(END_REASONS)),
+        "end_s": pa.array(np.array([e["end_s"] for e in episodes], np.float64)[ep]),
+    }
     names = meta["robot"].get("joint_names") or []
     if joints:
         if len(joints) != len(poses):
@@ -111,14 +128,13 @@ def _to_frame(path, poses, joints, meta) -> pd.DataFrame:
         jp = np.array([j["position"] for _, j in joints], dtype=np.float32)
         jv = np.array([j["velocity"] for _, j in joints], dtype=np.float32)
         for i, name in enumerate(names):
-            df[f"q_{name}"] = jp[:, i]
-            df[f"dq_{name}"] = jv[:, i]
-    return df
+            cols[f"q_{name}"] = pa.array(jp[:, i])
+            cols[f"dq_{name}"] = pa.array(jv[:, i])
+    return pa.table(cols)
 
 
-def mcap_to_parquet(mcap_path: str, out_parquet: str) -> pd.DataFrame:
-    df, meta = read_mcap(mcap_path)
-    df.insert(0, "map", pd.Categorical([meta["job"]["map"]] * len(df)))
-    df.insert(1, "seed", np.int32(meta["job"]["seed"]))
-    write_parquet(out_parquet, df)
-    return df
+def mcap_to_parquet(mcap_path: str, out_parquet: str) -> pa.Table:
+    """Write one simulation MCAP's poses as Parquet; return the table written."""
+    table, _ = read_mcap_table(mcap_path)
+    write_parquet(out_parquet, table)
+    return table
