@@ -7,14 +7,9 @@ executor plugin; skips with the reason otherwise.
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
 import json
-import os
-import re
-import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -23,43 +18,15 @@ import pytest
 
 from conftest import ROOT, copy_project
 
-SMALL = "tests/configs/small.yaml"
-CLUSTER = "localcluster"  # scripts/slurm/cluster.sh's
+# The cluster checks, sacct, the tracking server and Snakemake's SLURM arguments are the
+# benchmark's (benchmarks/slurm_small.py times the same run for docs/cluster.md).
+_spec = importlib.util.spec_from_file_location("slurm_small", ROOT / "benchmarks/slurm_small.py")
+S = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(S)
+
 # The whole run, bounded: a hang must not eat the suite's budget (the small DAG takes ~2.5
 # minutes through SLURM on 2 cores).
 RUN_TIMEOUT_S = 480
-
-
-def _cluster_problem() -> str | None:
-    """Why the SLURM test cannot run here, or None."""
-    if importlib.util.find_spec("snakemake_executor_plugin_slurm") is None:
-        return "snakemake-executor-plugin-slurm is not installed (pip install -e '.[slurm]')"
-    for tool in ("sbatch", "sacct", "sacctmgr", "sinfo", "scontrol"):
-        if shutil.which(tool) is None:
-            return f"SLURM is not installed ({tool} not found): scripts/slurm/cluster.sh install"
-    try:
-        ping = subprocess.run(["scontrol", "ping"], capture_output=True, text=True, timeout=20)
-        nodes = subprocess.run(
-            ["sinfo", "-h", "-N", "-o", "%T"], capture_output=True, text=True, timeout=20
-        )
-        acct = subprocess.run(
-            ["sacctmgr", "-n", "list", "cluster"], capture_output=True, text=True, timeout=20
-        )
-    except subprocess.TimeoutExpired:
-        return "SLURM does not answer: start it with scripts/slurm/cluster.sh start"
-    if ping.returncode or "UP" not in ping.stdout:
-        return "no SLURM cluster running: start one with scripts/slurm/cluster.sh start"
-    # Never submit the test study to a real cluster (a login node running the tests).
-    name = subprocess.run(
-        ["scontrol", "show", "config"], capture_output=True, text=True, timeout=20
-    ).stdout
-    if not re.search(rf"^ClusterName\s*=\s*{CLUSTER}$", name, re.M):
-        return f"the running SLURM cluster is not the local test cluster '{CLUSTER}'"
-    if not re.search(r"^(idle|mixed|allocated)", nodes.stdout, re.M):
-        return f"no usable SLURM node: {nodes.stdout.strip() or nodes.stderr.strip()}"
-    if acct.returncode:
-        return "SLURM has no accounting (slurmdbd): the executor polls sacct"
-    return None
 
 
 def _run(work, *args: str) -> tuple[int, str]:
@@ -84,62 +51,13 @@ def _run(work, *args: str) -> tuple[int, str]:
     return proc.returncode, out
 
 
-def _sacct(job_ids: list[str]) -> dict[str, dict]:
-    """sacct's record of each job (allocation lines only), by job id.
-
-    slurmdbd may take a moment to record the last jobs: retry briefly."""
-    fields = ["JobID", "JobName", "State", "Account", "Partition", "Comment"]
-    rows: dict[str, dict] = {}
-    for _ in range(20):
-        res = subprocess.run(
-            ["sacct", "-X", "-n", "-P", "-o", ",".join(fields), "-j", ",".join(job_ids)],
-            capture_output=True,
-            text=True,
-            timeout=30,
-            check=True,
-        )
-        rows = {
-            r["JobID"]: r
-            for r in (
-                dict(zip(fields, line.split("|"), strict=True))
-                for line in res.stdout.splitlines()
-                if line
-            )
-        }
-        if set(job_ids) <= set(rows) and all(rows[j]["State"] == "COMPLETED" for j in job_ids):
-            break
-        time.sleep(0.5)
-    return rows
-
-
-@contextlib.contextmanager
-def _tracking_server(tmp_path):
-    """scripts/mlflow_server.sh on a free port; its URI. Stopped (by PID) afterwards."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = {
-        **os.environ,
-        "KROCK_MLFLOW_DIR": str(tmp_path / "mlflow-server"),
-        "KROCK_MLFLOW_PORT": str(port),
-        "KROCK_MLFLOW_BIN": os.path.join(os.path.dirname(sys.executable), "mlflow"),
-    }
-    script = str(ROOT / "scripts/mlflow_server.sh")
-    res = subprocess.run([script, "start"], env=env, capture_output=True, text=True, timeout=150)
-    assert res.returncode == 0, res.stderr
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        subprocess.run([script, "stop"], env=env, capture_output=True, timeout=60, check=True)
-
-
 @pytest.mark.slow
 def test_small_study_through_slurm(tmp_path):
-    problem = _cluster_problem()
+    problem = S.cluster_problem()
     if problem:
         pytest.skip(problem)
     # Only now: a skipped test starts no server.
-    with _tracking_server(tmp_path) as uri:
+    with S.tracking_server(tmp_path / "mlflow-server") as uri:
         _study_through_slurm(tmp_path, uri)
 
 
@@ -150,22 +68,7 @@ def _study_through_slurm(tmp_path, uri):
     t0 = time.monotonic()
     # The study up to its evaluation (the maps, Grad-CAM, probe and plan stages run the
     # same way and would only add minutes).
-    rc, out = _run(
-        work,
-        "results/small/evaluation/summary.csv",
-        "--workflow-profile",
-        "profiles/slurm",
-        "--executor",
-        "slurm",
-        "--configfile",
-        SMALL,
-        "tracking.yaml",
-        "--slurm-init-seconds-before-status-checks",
-        "1",
-        # A job's end is seen within 2 s (default 10): the test waits on the cluster.
-        "--seconds-between-status-checks",
-        "2",
-    )
+    rc, out = _run(work, *S.slurm_args("tracking.yaml"))
     wall = time.monotonic() - t0
     assert rc == 0, out[-6000:]
 
@@ -198,17 +101,16 @@ def _study_through_slurm(tmp_path, uri):
 
     # Every job but the `all` target ran in a SLURM job: Snakemake prints `localrule` for
     # what it runs itself, and the executor logs each sbatch submission.
-    local = set(re.findall(r"^localrule (\w+):", out, re.M))
+    c = S.count(out)
+    local, finished, job_ids = c["local"], c["finished"], c["slurm_ids"]
     assert local <= {"all"}, f"jobs run outside SLURM: {local - {'all'}}"
-    finished = re.findall(r"Finished jobid: \d+ \(Rule: (\w+)\)", out)
     assert len(finished) > 20, finished
-    job_ids = re.findall(r"has been submitted with SLURM jobid (\d+)", out)
     assert job_ids, out[-3000:]
     # Grouping: far fewer SLURM jobs than Snakemake jobs.
     assert len(job_ids) <= len(finished) // 2, (len(job_ids), len(finished))
 
     # sacct lists every submission, all completed, under the profile's account and partition.
-    rows = _sacct(job_ids)
+    rows = S.sacct(job_ids)
     assert set(job_ids) <= set(rows), f"not in sacct: {set(job_ids) - set(rows)}"
     assert {rows[j]["State"] for j in job_ids} == {"COMPLETED"}, rows
     assert {rows[j]["Account"] for j in job_ids} == {"krock"}
