@@ -5,10 +5,10 @@ sacct), and the wall time of each.
     python benchmarks/slurm_small.py [--docs docs/cluster.md]
 
 Needs the local test cluster (scripts/slurm/cluster.sh; started here, timed, and stopped
-afterwards if none runs) and the executor plugin (pip install -e ".[slurm]"); the SLURM run logs to an MLflow tracking server, as
-docs/cluster.md sets one up. Each run is in its own clone of the committed tree. With
---docs the table goes between `<!-- table:slurm_small -->` and its end marker. Run it on an
-otherwise idle machine.
+afterwards if none runs) and the executor plugin (pip install -e ".[slurm]"); the SLURM
+run logs to an MLflow tracking server, as docs/cluster.md sets one up. Each run is in
+its own clone of the committed tree. With --docs the table goes between
+`<!-- table:slurm_small -->` and its end marker. Run it on an otherwise idle machine.
 """
 
 from __future__ import annotations
@@ -184,8 +184,9 @@ def measure(tmp: Path) -> dict:
     rows = sacct(c["slurm_ids"])
     units: Counter = Counter()
     for r in rows.values():
-        # The plugin's comment names the rule or group of each SLURM job.
-        units[next((u for u in UNITS if u in r["Comment"]), "other")] += 1
+        # The plugin's comment names each SLURM job's rule or group: rule_<name>[_wildcards_..].
+        m = re.match(r"rule_(\w+?)(?:_wildcards_|$)", r["Comment"])
+        units[m.group(1) if m else "other"] += 1
     return {
         "local_s": local_s,
         "local_jobs": local_jobs,
@@ -200,7 +201,8 @@ def measure(tmp: Path) -> dict:
 
 
 def table(m: dict) -> str:
-    units = ", ".join(f"{m['units'][u]} `{u}`" for u in (*UNITS, "other") if m["units"].get(u))
+    order = sorted(m["units"], key=lambda u: (UNITS.index(u) if u in UNITS else len(UNITS), u))
+    units = ", ".join(f"{m['units'][u]} `{u}`" for u in order)
     return "\n".join(
         [
             "| run | Snakemake jobs | SLURM jobs | wall s |",

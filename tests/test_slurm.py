@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -123,3 +124,35 @@ def _study_through_slurm(tmp_path, uri):
         f"SLURM small study: {wall:.0f} s, {len(finished)} Snakemake jobs in "
         f"{len(job_ids)} SLURM jobs"
     )
+
+
+def test_the_campaign_spreads_over_slurm_jobs_of_two_maps_each(tmp_path):
+    """A dry run of the default study through the SLURM profile: every `sim` group job holds
+    at most `group-components: sim` maps' simulations, and every simulation is in one.
+    (Grouping calibrate or advancement with them joined every map into one piece through
+    calibration.json: the whole campaign was one SLURM job on one node.)"""
+    if importlib.util.find_spec("snakemake_executor_plugin_slurm") is None:
+        pytest.skip("snakemake-executor-plugin-slurm is not installed (pip install -e '.[slurm]')")
+    import yaml
+
+    per_job = yaml.safe_load((ROOT / "profiles/slurm/config.yaml").read_text())["group-components"][
+        "sim"
+    ]
+    work = copy_project(tmp_path / "project")
+    res = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-n", "--workflow-profile", "profiles/slurm"],
+        cwd=work,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    blocks = re.split(r"\n(?=\[[^\]]*\] Group job )", res.stdout)
+    sims = [b for b in blocks if re.match(r"\[[^\]]*\] Group job sim ", b)]
+    maps = [set(re.findall(r"wildcards: map=(\w+)", b)) for b in sims]
+    simulations = sum(len(re.findall(r"^\s+rule simulate:", b, re.M)) for b in sims)
+    total = int(re.search(r"^simulate\s+(\d+)$", res.stdout, re.M).group(1))
+    assert simulations == total > 0
+    assert max(len(m) for m in maps) <= per_job, maps
+    assert len(sims) >= len(set().union(*maps)) / per_job
+    assert not any(re.search(r"^\s+rule (calibrate|advancement):", b, re.M) for b in sims)

@@ -23,11 +23,11 @@ default-resources:
   runtime: 15
 # Job granularity: rules of one group that are connected in the DAG run as one SLURM job
 # (a nested Snakemake runs them), and group-components lets one job span that many
-# connected pieces. Each SLURM job costs ~7 s of overhead, so small jobs are bundled:
-#   sim:  one map's terrain, for each seed simulate -> logs -> advancement, and its
-#         trajectory picture; 2 maps a job (full study: 2 maps x 2 seeds x 25 episodes,
-#         about 2-3 minutes on 2 cores)
-#   prep: calibrate + every map's patches + dataset, mlflow_init riding along
+# connected pieces. Each SLURM job costs a nested Snakemake start and an srun step
+# (docs/cluster.md measures it), so small jobs are bundled:
+#   sim:  one map's terrain and, for each seed, simulate -> poses; 2 maps a job
+#   prep: calibrate + every map's advancement and patches + dataset and test sets (all
+#         connected: each advancement job reads the calibration), mlflow_init riding along
 #   post: select + learning curve + every evaluation, with the contact sheet and the drops summary
 #   navprep: a map's start/goal pairs and terrain-only maps (seconds), 10 maps a job
 #   tune: the tuning walks on the training maps and the thresholds chosen on them

@@ -13,8 +13,10 @@ rule advancement:
         f"{R}/logs/advancement/{{map}}/seed{{seed}}.log",
     benchmark:
         f"{R}/benchmarks/advancement/{{map}}/seed{{seed}}.tsv"
+    # Not in `sim`: every advancement job reads calibrate's output, which would join every
+    # map's simulations into one connected piece, one SLURM job for the whole campaign.
     group:
-        "sim"
+        "prep"
     shadow:
         SHADOW
     conda:

@@ -11,9 +11,10 @@ rule calibrate:
         f"{R}/logs/calibrate.log",
     benchmark:
         f"{R}/benchmarks/calibrate.tsv"
-    # With the flat map's simulations: every advancement job reads its output.
+    # With the advancement jobs, which all read its output (in `sim` it would join every
+    # map's simulations into one SLURM job).
     group:
-        "sim"
+        "prep"
     shadow:
         SHADOW
     conda:
