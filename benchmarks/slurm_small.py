@@ -184,9 +184,10 @@ def measure(tmp: Path) -> dict:
     rows = sacct(c["slurm_ids"])
     units: Counter = Counter()
     for r in rows.values():
-        # The plugin's comment names each SLURM job's rule or group: rule_<name>[_wildcards_..].
-        m = re.match(r"rule_(\w+?)(?:_wildcards_|$)", r["Comment"])
-        units[m.group(1) if m else "other"] += 1
+        # The plugin's comment names each SLURM job: rule_<rule or group>[_<its rules>]
+        # [_wildcards_...].
+        name = r["Comment"].removeprefix("rule_").split("_wildcards_")[0]
+        units[next((u for u in UNITS if name == u or name.startswith(f"{u}_")), name)] += 1
     return {
         "local_s": local_s,
         "local_jobs": local_jobs,
@@ -194,6 +195,7 @@ def measure(tmp: Path) -> dict:
         "snakemake_jobs": len(c["finished"]),
         "slurm_jobs": len(c["slurm_ids"]),
         "units": dict(units),
+        "comments": sorted(r["Comment"] for r in rows.values()),
         "slurm_elapsed_s": sum(int(r["ElapsedRaw"] or 0) for r in rows.values()),
         "load_before": load,
         "starts_s": dict(STARTS),
