@@ -20,6 +20,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -155,20 +156,37 @@ def count(out: str) -> dict:
     }
 
 
-def _snakemake(work: Path, args: list[str], timeout: float) -> tuple[float, str]:
-    t0 = time.monotonic()
-    res = subprocess.run(
+def run_snakemake(work: Path, args: list[str], timeout: float) -> tuple[int | None, str]:
+    """Snakemake in `work`: its exit status (None if it ran past `timeout`) and its output.
+    On timeout SIGINT first, so that the SLURM executor cancels its jobs."""
+    proc = subprocess.Popen(
         [sys.executable, "-m", "snakemake", *args],
         cwd=work,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
-        timeout=timeout,
     )
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+        return None, out
+    return proc.returncode, out
+
+
+def _snakemake(work: Path, args: list[str], timeout: float) -> tuple[float, str]:
+    t0 = time.monotonic()
+    rc, out = run_snakemake(work, args, timeout)
     wall = time.monotonic() - t0
-    if res.returncode:
-        raise RuntimeError(f"snakemake {' '.join(args)} failed in {work}:\n{res.stdout[-4000:]}")
-    return wall, res.stdout
+    if rc != 0:
+        why = f"ran past {timeout:.0f} s" if rc is None else f"exit status {rc}"
+        raise RuntimeError(f"snakemake {' '.join(args)} in {work}: {why}\n{out[-4000:]}")
+    return wall, out
 
 
 def measure(tmp: Path) -> dict:

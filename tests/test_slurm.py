@@ -10,7 +10,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import re
-import signal
 import subprocess
 import sys
 import time
@@ -31,25 +30,11 @@ RUN_TIMEOUT_S = 480
 
 
 def _run(work, *args: str) -> tuple[int, str]:
-    """Snakemake in `work`; on timeout SIGINT first (the executor then scancels its jobs)."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "snakemake", *args],
-        cwd=work,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
-        out, _ = proc.communicate(timeout=RUN_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGINT)
-        try:
-            out, _ = proc.communicate(timeout=60)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
+    """Snakemake in `work`, bounded (on timeout the executor cancels its jobs)."""
+    rc, out = S.run_snakemake(work, list(args), RUN_TIMEOUT_S)
+    if rc is None:
         pytest.fail(f"snakemake via SLURM did not finish in {RUN_TIMEOUT_S} s:\n{out[-5000:]}")
-    return proc.returncode, out
+    return rc, out
 
 
 @pytest.mark.slow
