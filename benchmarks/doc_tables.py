@@ -331,8 +331,16 @@ def cost(results: Path) -> str:
             "the study's whole CPU (Snakemake and every job, `benchmarks/fresh_clone.sh`)",
             f"{study_cpu:,.0f} CPU-s, {study_cpu / f['study_s'] / f['cpus']:.0%} of "
             f"{f['cpus']} cores over the study; beyond the jobs' benchmarks: "
-            f"{study_cpu - cpu:,.0f} (Snakemake's own process, and jobs shorter than the "
-            "benchmarks' one-second sampling)"
+            f"{study_cpu - cpu:,.0f}: "
+            + (
+                f"Snakemake's own process {f['snakemake_cpu_s']:,.0f} "
+                f"({f['snakemake_cpu_s'] / study_cpu:.0%} of the study's; it samples each "
+                "running job's processes every 0.5 s for the benchmarks), the rest "
+                if f.get("snakemake_cpu_s") is not None
+                else "Snakemake's own process, and "
+            )
+            + "the jobs' CPU that the benchmarks' sampling misses (a job shorter than its "
+            "0.5 s interval reads 0)"
             if study_cpu
             else "not recorded (run `benchmarks/fresh_clone.sh`)",
         ),

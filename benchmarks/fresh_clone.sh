@@ -19,13 +19,15 @@ m=$(date +%s)
 # it every job); its growth over the study is the study's whole CPU. Run in this shell
 # (a redirect, not $(...): a subshell would report its own children, none).
 times >"$d/times_before"
-.venv/bin/snakemake --cores all >study.log 2>&1
+# Snakemake's own CPU (without its jobs) goes to snakemake_cpu when it exits.
+.venv/bin/python benchmarks/own_cpu.py "$d/snakemake_cpu" .venv/bin/snakemake --cores all \
+    >study.log 2>&1
 times >"$d/times_after"
 before=$(tail -1 "$d/times_before")
 after=$(tail -1 "$d/times_after")
 e=$(date +%s)
 args=(--install-s $((m - s)) --study-s $((e - m)) --load-before "$load")
-args+=(--cpu-before "$before" --cpu-after "$after")
+args+=(--cpu-before "$before" --cpu-after "$after" --snakemake-cpu-s "$(cat "$d/snakemake_cpu")")
 if .venv/bin/snakemake --cores all --configfile tests/configs/small.yaml >small.log 2>&1; then
     small_jobs=$(grep -oE '[0-9]+ of [0-9]+ steps \(100%\) done' small.log | tail -1)
     args+=(--small-s $(($(date +%s) - e)) --small-jobs "${small_jobs%% *}")

@@ -37,6 +37,7 @@ def main() -> None:
     p.add_argument("--load-before")
     p.add_argument("--cpu-before", help="`times`' children line before the study")
     p.add_argument("--cpu-after", help="... and after it")
+    p.add_argument("--snakemake-cpu-s", type=float, help="Snakemake's own CPU (own_cpu.py)")
     p.add_argument("--small-s", type=int, help="the small config's study, seconds")
     p.add_argument("--small-jobs", type=int, help="... and its jobs")
     p.add_argument("--tests-s", type=int, help="the README's test command, seconds")
@@ -65,7 +66,7 @@ def main() -> None:
         }
     if a.cpu_before and a.cpu_after:
         rec["study_cpu_s"] = round(times_cpu_s(a.cpu_after) - times_cpu_s(a.cpu_before), 1)
-    for key in ("small_s", "small_jobs", "tests_s", "tests_rc"):
+    for key in ("snakemake_cpu_s", "small_s", "small_jobs", "tests_s", "tests_rc"):
         if getattr(a, key) is not None:
             rec[key] = getattr(a, key)
     if a.tests_line:

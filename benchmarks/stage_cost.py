@@ -6,8 +6,9 @@ come on top).
 
     python benchmarks/stage_cost.py --results results [--startups 5]
 
-Snakemake samples a job's CPU time (psutil, about once a second), so jobs shorter than a
-second read as 0 CPU seconds: their wall time is the honest figure. Run it on a study
+Snakemake samples a job's CPU time (psutil: every 0.5 s over a job's first 15 s, then every
+30 s), so a job shorter than half a second reads 0 CPU seconds, and the CPU after a job's
+last sample is missed: for short jobs their wall time is the honest figure. Run it on a study
 that ran on an otherwise idle machine; the table says the load it saw (mean_load).
 """
 

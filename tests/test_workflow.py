@@ -431,6 +431,7 @@ def test_the_fresh_clone_record_holds_the_study_cpu(tmp_path):
 
     args = ["--install-s", "100", "--study-s", "1300", "--load-before", "0.05"]
     args += ["--cpu-before", "0m1.500s 0m0.250s", "--cpu-after", "40m10.750s 1m2.000s"]
+    args += ["--snakemake-cpu-s", "265.4"]
     res = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks/fresh_clone_record.py"), *args]
         + ["--results", str(tmp_path)],
@@ -441,6 +442,7 @@ def test_the_fresh_clone_record_holds_the_study_cpu(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     rec = json.loads((tmp_path / "benchmarks/fresh_clone.json").read_text())
     assert rec["study_cpu_s"] == pytest.approx(2410.75 + 62.0 - 1.75)
+    assert rec["snakemake_cpu_s"] == 265.4
     assert rec["study_s"] == 1300 and rec["install_s"] == 100
     # A rerun of the tests alone updates their figures and keeps the study's.
     tests = ["--tests-s", "700", "--tests-rc", "0", "--tests-line", "== 9 passed in 1s =="]
@@ -467,3 +469,32 @@ def test_the_fresh_clone_record_holds_the_study_cpu(tmp_path):
         cwd=ROOT,
     )
     assert bad.returncode != 0 and "not a line of bash's `times`" in bad.stderr
+
+
+def test_own_cpu_records_the_cpu_of_the_script_it_runs_without_its_children(tmp_path):
+    """benchmarks/own_cpu.py, which fresh_clone.sh puts around the study's Snakemake: the
+    script's own CPU is recorded at its exit (sys.exit included); a child's is not."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    script = tmp_path / "burn.py"
+    script.write_text(
+        "import subprocess, sys, time\n"
+        "t = time.process_time()\n"
+        "while time.process_time() - t < 0.3:\n"
+        "    pass\n"
+        # A child that burns a second: not the script's own CPU.
+        "subprocess.run([sys.executable, '-c', "
+        "'import time\\nt = time.process_time()\\nwhile time.process_time() - t < 1: pass'])\n"
+        "sys.exit(3)\n"
+    )
+    out = tmp_path / "cpu"
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks/own_cpu.py"), str(out), str(script)],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 3, res.stderr
+    assert 0.3 <= float(out.read_text()) < 0.9
