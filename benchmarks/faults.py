@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from readme_tables import put  # noqa: E402
+from readme_tables import put_file  # noqa: E402
 
 from conftest import copy_project  # noqa: E402
 
@@ -297,8 +297,7 @@ def main() -> None:
     print(f"(work folders under {tmp})")
     if a.readme:
         cmd = " ".join(["benchmarks/faults.py", *sys.argv[1:]])
-        text, _ = put(Path(a.readme).read_text(), {"faults": table(rows, hits, stages, cmd)})
-        Path(a.readme).write_text(text)
+        put_file(a.readme, "faults", table(rows, hits, stages, cmd))
 
 
 def table(rows: list[dict], hits: Counter, stages: list[str], cmd: str) -> str:

@@ -141,6 +141,16 @@ def put(text: str, tables: dict[str, str]) -> tuple[str, list[str]]:
     return MARKED.sub(sub, text), done
 
 
+def put_file(path: str | Path, name: str, block: str) -> None:
+    """Write `block` between table `name`'s markers in the Markdown file `path` (a
+    benchmark's --readme or --docs); an error naming the file if it has no such markers."""
+    path = Path(path)
+    text, done = put(path.read_text(), {name: block})
+    if not done:
+        raise SystemExit(f"{path}: no <!-- table:{name} --> markers to fill")
+    path.write_text(text)
+
+
 def fill(text: str, results: Path) -> tuple[str, list[str]]:
     names = {m.group(1) for m in MARKED.finditer(text)} & TABLES.keys()
     return put(text, {name: TABLES[name](results) for name in names})

@@ -30,7 +30,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from readme_tables import put  # noqa: E402
+from readme_tables import put_file  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = "tests/configs/small.yaml"
@@ -38,8 +38,6 @@ TARGET = "results/small/evaluation/summary.csv"
 CLUSTER = "localcluster"  # scripts/slurm/cluster.sh's
 UNITS = ("sim", "prep", "train", "post")
 CLUSTER_SH = ROOT / "scripts/slurm/cluster.sh"
-# Seconds each service took to start in this run (it waited until each answered).
-STARTS: dict[str, float] = {}
 
 
 def cluster_problem() -> str | None:
@@ -116,11 +114,9 @@ def tracking_server(folder: Path):
         "KROCK_MLFLOW_BIN": os.path.join(os.path.dirname(sys.executable), "mlflow"),
     }
     script = str(ROOT / "scripts/mlflow_server.sh")
-    t0 = time.monotonic()
     res = subprocess.run([script, "start"], env=env, capture_output=True, text=True, timeout=150)
     if res.returncode:
         raise RuntimeError(f"{script} start failed: {res.stderr}")
-    STARTS["tracking server"] = time.monotonic() - t0
     try:
         yield f"http://127.0.0.1:{port}"
     finally:
@@ -189,13 +185,17 @@ def _snakemake(work: Path, args: list[str], timeout: float) -> tuple[float, str]
     return wall, out
 
 
-def measure(tmp: Path) -> dict:
+def measure(tmp: Path, starts: dict[str, float]) -> dict:
+    """Both runs in clones under `tmp`; `starts`: seconds each service took to start (it
+    waited until each answered), the tracking server's added here."""
     load = float(Path("/proc/loadavg").read_text().split()[0])
     subprocess.run(["git", "clone", "-q", str(ROOT), str(tmp / "local")], check=True)
     local_s, out = _snakemake(tmp / "local", [TARGET, "--cores", "2", "--configfile", SMALL], 900)
     local_jobs = len(count(out)["finished"])
     subprocess.run(["git", "clone", "-q", str(ROOT), str(tmp / "slurm")], check=True)
+    t0 = time.monotonic()
     with tracking_server(tmp / "mlflow-server") as uri:
+        starts["tracking server"] = time.monotonic() - t0
         (tmp / "slurm/tracking.yaml").write_text(f"mlflow:\n  tracking_uri: {uri}\n")
         slurm_s, out = _snakemake(tmp / "slurm", slurm_args("tracking.yaml"), 900)
     c = count(out)
@@ -216,7 +216,7 @@ def measure(tmp: Path) -> dict:
         "comments": sorted(r["Comment"] for r in rows.values()),
         "slurm_elapsed_s": sum(int(r["ElapsedRaw"] or 0) for r in rows.values()),
         "load_before": load,
-        "starts_s": dict(STARTS),
+        "starts_s": dict(starts),
     }
 
 
@@ -249,18 +249,18 @@ def main() -> None:
     p.add_argument("--docs", help="write the table into this Markdown file")
     p.add_argument("--json", help="also write the measures as JSON here")
     a = p.parse_args()
-    started = False
+    started, starts = False, {}
     if (problem := cluster_problem()) and problem.startswith("no SLURM cluster running"):
         # The local test cluster, started (and stopped at the end) here, timed.
         t0 = time.monotonic()
         subprocess.run([str(CLUSTER_SH), "start"], check=True, capture_output=True, timeout=300)
-        STARTS["SLURM cluster (scripts/slurm/cluster.sh start)"] = time.monotonic() - t0
+        starts["SLURM cluster (scripts/slurm/cluster.sh start)"] = time.monotonic() - t0
         started, problem = True, cluster_problem()
     try:
         if problem:
             sys.exit(f"slurm_small: {problem}")
         with tempfile.TemporaryDirectory() as tmp:
-            m = measure(Path(tmp))
+            m = measure(Path(tmp), starts)
     finally:
         if started:
             subprocess.run([str(CLUSTER_SH), "stop"], check=True, capture_output=True, timeout=300)
@@ -269,10 +269,7 @@ def main() -> None:
     if a.json:
         Path(a.json).write_text(json.dumps(m, indent=1, sort_keys=True) + "\n")
     if a.docs:
-        new, done = put(Path(a.docs).read_text(), {"slurm_small": text})
-        if not done:
-            sys.exit(f"slurm_small: {a.docs} has no <!-- table:slurm_small --> markers")
-        Path(a.docs).write_text(new)
+        put_file(a.docs, "slurm_small", text)
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from krocktrav.use import travmap
 from krocktrav.world.terrain import generate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from readme_tables import put  # noqa: E402
+from readme_tables import put_file  # noqa: E402
 
 PAPER_MS_PER_M2 = 350.0  # Chavez-Garcia et al. 2018: ~3,200 patches per m^2 in ~350 ms
 # The full study's patch geometry (Krock's measured footprint + calibrated reach at 2 cm:
@@ -157,10 +157,7 @@ def main() -> None:
         cmd = " ".join(["benchmarks/travmap_speed.py", *sys.argv[1:]])
         block = f"`{cmd}` on {datetime.date.today().isoformat()}, {os.cpu_count()} cores:\n\n"
         block += "\n".join(f"- {line}" for line in lines)
-        text, done = put(Path(a.readme).read_text(), {"travmap_speed": block})
-        if not done:
-            raise SystemExit(f"{a.readme}: no <!-- table:travmap_speed --> markers to fill")
-        Path(a.readme).write_text(text)
+        put_file(a.readme, "travmap_speed", block)
 
 
 if __name__ == "__main__":
