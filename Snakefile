@@ -21,6 +21,7 @@ include: "workflow/rules/patches.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/oracle.smk"
 include: "workflow/rules/travmap.smk"
 include: "workflow/rules/explain.smk"
 include: "workflow/rules/probe.smk"
@@ -33,6 +34,7 @@ rule all:
     default_target: True
     input:
         evaluation=f"{R}/evaluation/summary.csv",
+        oracle=[f"{R}/oracle/summary.csv"] if config["oracle"]["poses_per_map"] else [],
         contact_sheet=f"{R}/terrain/contact_sheet.png",
         trajectories=expand(f"{R}/figures/trajectories/{{map}}.png", map=STUDY_MAPS),
         drops=f"{R}/advancement/drops_summary.csv",

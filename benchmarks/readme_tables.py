@@ -8,7 +8,8 @@ in them is typed by hand.
     python benchmarks/readme_tables.py --results results --print    # to the terminal
 
 Tables: `models` (every model on the test maps, results/evaluation/models.csv with the
-sweep's validation), `maps` (the selected model per test map, evaluation/summary.csv),
+sweep's validation), `maps` (the selected model per test map, evaluation/summary.csv,
+with the oracle's AUC beside), `oracle` (the simulator's ceiling, oracle/summary.csv),
 `selection` (models/selected.json), `navigation` (plan/summary.json over all maps, and
 the paired differences), `navigation_maps` (the same per map), and the docs' figures of
 `doc_tables.py` (footprint, steady, heading, spawns, test_sets, onepass).
@@ -69,12 +70,24 @@ def models(results: Path) -> str:
     return "\n".join(out)
 
 
+def _oracle_rows(results: Path) -> dict[str, dict]:
+    """oracle/summary.csv by map ({} when the study ran no oracle stage)."""
+    path = results / "oracle/summary.csv"
+    return {r["map"]: r for r in _rows(path)} if path.exists() else {}
+
+
+def _ci(r: dict, key: str) -> str:
+    return f"{_f(r[key])} [{_f(r[key + '_lo'])}, {_f(r[key + '_hi'])}]"
+
+
 def maps(results: Path) -> str:
     rows = _rows(results / "evaluation/summary.csv")
+    oracle = _oracle_rows(results)
+    extra = " oracle / network on its labels |" if oracle else ""
     out = [
         "| map | runs | samples | traversable | AUC [95% over runs] | accuracy (majority) "
-        "| ECE before -> after |",
-        "|---|---|---|---|---|---|---|",
+        f"| ECE before -> after |{extra}",
+        "|---|---|---|---|---|---|---|" + "---|" * bool(oracle),
     ]
     for r in rows:
         auc = (
@@ -82,10 +95,53 @@ def maps(results: Path) -> str:
             if r["single_class"] == "True"
             else f"{_f(r['auc'])} [{_f(r['auc_lo'])}, {_f(r['auc_hi'])}]"
         )
+        o = oracle.get(r["map"])
+        cell = ""
+        if oracle:
+            cell = (
+                " - |"
+                if o is None or o["single_class"] == "True"
+                else (f" {_f(o['oracle_auc'])} / {_f(o['network_auc'])} |")
+            )
         out.append(
             f"| {r['map']} | {r['runs']} | {r['samples']} | {_f(r['traversable_fraction'], 2)} "
             f"| {auc} | {_f(r['accuracy'])} ({_f(r['majority_accuracy'])}) "
-            f"| {_f(r['ece_before'])} -> {_f(r['ece'])} |"
+            f"| {_f(r['ece_before'])} -> {_f(r['ece'])} |{cell}"
+        )
+    return "\n".join(out)
+
+
+def oracle(results: Path) -> str:
+    """The oracle stage per test map and pooled (oracle/summary.csv, learn.ceiling)."""
+    rows = _oracle_rows(results)
+    if not rows:
+        return "This study ran no oracle stage (`oracle.poses_per_map: 0`)."
+    head = json.loads((results / "oracle/summary.json").read_text())
+    first = next(iter(rows.values()))
+    out = [
+        f"{first['poses']} poses per test map, each simulated {first['repeats']} more times "
+        f"by the {head['protocol']} protocol (`results/oracle/summary.csv`); over the "
+        f"{head['maps_in_mean']} maps whose repeats "
+        f"have both labels, the mean AUC of the oracle is {_f(head['oracle_auc_mean'])} and "
+        f"of the selected network `{head['point']}` on the same labels "
+        f"{_f(head['network_auc_mean'])}:",
+        "",
+        "| map | repeatability | repeat = campaign | oracle AUC [95%] | network AUC [95%] "
+        "| oracle minus network [95%] | campaign labels: oracle / network AUC |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in rows.items():
+        one = r["single_class"] == "True"
+        cells = (
+            ["one label", "-", "-"]
+            if one
+            else [_ci(r, "oracle_auc"), _ci(r, "network_auc"), _ci(r, "gap")]
+        )
+        camp = f"{_f(r.get('oracle_campaign_auc'))} / {_f(r.get('network_campaign_auc'))}"
+        label = "all (pooled)" if name == "all" else name
+        out.append(
+            f"| {label} | {_f(r['repeatability'], 2)} | {_f(r['campaign_agreement'], 2)} "
+            f"| {' | '.join(cells)} | {camp} |"
         )
     return "\n".join(out)
 
@@ -117,6 +173,7 @@ def navigation(results: Path, per_map: bool) -> str:
 TABLES = {
     "models": models,
     "maps": maps,
+    "oracle": oracle,
     "selection": selection,
     "navigation": lambda r: navigation(r, per_map=False),
     "navigation_maps": lambda r: navigation(r, per_map=True),

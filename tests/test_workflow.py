@@ -79,6 +79,7 @@ def test_mlflow_store_as_its_users_expect(small_study):
         "selection",
         "evaluation",
         "evaluation-summary",
+        "oracle",
         "plan-tuning",
         "plan-benchmark",
     }
@@ -141,6 +142,38 @@ def test_evaluation_tables_and_predictions(small_study):
     assert log.count("val AUC") >= 3 and "samples/s" in log  # one line per epoch
 
 
+def test_the_oracle_replays_the_campaign_and_scores_the_network(small_study):
+    """The oracle stage of the small study: every sampled pose replayed to the bit, its
+    repeats labelled, and a summary whose figures recompute from the table and the
+    network's predictions, logged to MLflow."""
+    import mlflow
+
+    from krocktrav.learn import ceiling
+
+    res = small_study / "results/small"
+    table = pd.read_parquet(res / "oracle/small_test.parquet")
+    assert len(table) == 6 * 2 and (table["replay_error_m"] == 0.0).all()
+    assert set(table["episode"]) <= {0, 1} and set(table["protocol"]) == {"walking"}
+    test = pd.read_parquet(res / "dataset/test_small_test.parquet").set_index("index")
+    first = table.groupby("index").first()
+    assert (first["campaign_label"] == test.loc[first.index, "label"]).all()
+    summary = pd.read_csv(res / "oracle/summary.csv")
+    assert summary["map"].tolist() == ["small_test", "all"]
+    labels = table.sort_values(["index", "repeat"])["label"].to_numpy().reshape(-1, 2)
+    assert summary["repeatability"].iloc[0] == pytest.approx(ceiling.repeatability(labels))
+    head = json.loads((res / "oracle/summary.json").read_text())
+    assert head["point"] == json.loads((res / "models/selected.json").read_text())["point"]
+    assert (res / "oracle/ceiling.png").stat().st_size > 0
+    study = json.loads((res / "mlflow/study.json").read_text())
+    mlflow.set_tracking_uri(f"sqlite:///{res / 'mlflow.db'}")
+    (run,) = mlflow.search_runs(
+        [study["experiment_id"]], "tags.`krocktrav.role` = 'oracle'", output_format="list"
+    )
+    assert run.data.metrics["small_test.repeatability"] == pytest.approx(
+        summary["repeatability"].iloc[0]
+    )
+
+
 def _planned(out: str) -> dict[str, int]:
     """Rule -> job count from the 'Job stats' table of `snakemake -n`."""
     table = out.split("Job stats:")[1].split("total")[0]
@@ -176,7 +209,9 @@ def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     # Everything that reads the selected model follows: evaluation, maps, Grad-CAM, probe,
     # the network's tuning walks and threshold, and the walks on the network's maps (the
     # terrain and straight ones stay).
-    after_model = {"evaluate", "evaluation_summary", "travmap", "explain", "probe"}
+    # The oracle's re-simulations read no model: only its summary follows.
+    after_model = {"evaluate", "evaluation_summary", "oracle_summary", "travmap", "explain"}
+    after_model |= {"probe"}
     after_model |= {"plan_tune_walks", "plan_tune", "navigate", "plan_summary"}
     after_model |= {"plan_figure", "plan_gif"}
     assert (

@@ -28,6 +28,7 @@ default-resources:
 #   sim:  one map's terrain and, for each seed, simulate -> poses; 2 maps a job
 #   prep: calibrate + every map's advancement and patches + dataset and test sets (all
 #         connected: each advancement job reads the calibration), mlflow_init riding along
+#   oracle: the re-simulations of the test maps' poses (data.oracle), 4 maps a job
 #   post: select + learning curve + every evaluation, with the contact sheet and the drops summary
 #   navprep: a map's start/goal pairs and terrain-only maps (seconds), 10 maps a job
 #   tune: the tuning walks on the training maps and the thresholds chosen on them
@@ -39,6 +40,7 @@ group-components:
   sim: 2
   prep: 5
   post: 5
+  oracle: 4
   navprep: 10
   navigate: 3
 # Training is CPU-only today; once it uses CUDA ask for a GPU here, e.g.

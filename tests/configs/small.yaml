@@ -54,3 +54,7 @@ plan:  # small_test is 7 x 7 m of bumps: shorter pairs nearer the edge, shorter 
   time_limit_s: 20.0
   # The threshold and success model chosen on one training map, one cost variant.
   tune: {maps: [small_bumps], pairs_per_map: 2, failure_m: [20.0]}
+oracle:  # 6 poses of small_test's first 2 runs of each seed, 2 repeats each
+  poses_per_map: 6
+  repeats: 2
+  replay_episodes: 2

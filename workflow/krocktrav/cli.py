@@ -248,6 +248,23 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--calibration", required=True, help="calibration.json (label threshold)")
     s.add_argument("--out-dir", required=True)
 
+    s = cmd("oracle", commands.oracle, "re-simulate a test map's sampled poses (the ceiling)")
+    s.add_argument("--config", required=True, help="JSON or YAML: oracle, simulation, ...")
+    s.add_argument("--map", required=True)
+    s.add_argument("--heightmap", required=True)
+    s.add_argument("--test", required=True, help="test_<map>.parquet: the poses")
+    s.add_argument("--calibration", required=True, help="calibration.json (label threshold)")
+    s.add_argument("--spawn", help="the map's spawn strategy (default: simulation.spawn)")
+    s.add_argument("--out", required=True, help="oracle/<map>.parquet")
+
+    s = cmd("oracle-summary", commands.oracle_summary, "the network against the oracle")
+    s.add_argument("--config", required=True, help="JSON or YAML: evaluation.bootstrap")
+    s.add_argument("--oracle", nargs="+", required=True, help="oracle/<map>.parquet files")
+    s.add_argument("--predictions", nargs="+", required=True, help="one per map, in order")
+    s.add_argument("--selected", required=True, help="selected.json")
+    s.add_argument("--study", help="study.json: log a run to MLflow")
+    s.add_argument("--out-dir", required=True, help="the oracle folder")
+
     s = cmd("plan", commands.plan, "plan paths on oriented traversability maps")
     s.add_argument("--config", required=True)
     s.add_argument("--map", required=True, help="the map's name (recorded in the output)")

@@ -264,6 +264,22 @@ def truth_maps(a):
     truth_maps.run(config.load(a.config), a.map, a.heightmap, a.calibration, a.out_dir)
 
 
+def oracle(a):
+    from krocktrav import config
+    from krocktrav.data import oracle
+
+    cfg = config.load(a.config)
+    oracle.resimulate(cfg, a.map, a.heightmap, a.test, a.calibration, a.out, a.spawn)
+
+
+def oracle_summary(a):
+    from krocktrav import config
+    from krocktrav.learn import ceiling
+
+    n_boot = config.load(a.config)["evaluation"]["bootstrap"]
+    ceiling.run(a.oracle, a.predictions, a.selected, n_boot, a.out_dir, a.study)
+
+
 def plan(a):
     from krocktrav import config
     from krocktrav.nav import planner as planning

@@ -18,3 +18,14 @@ def simulate(config: dict, probe_map: bool) -> dict:
     if probe_map:
         out["probe"] = {k: v for k, v in config["probe"].items() if k not in ("maps", "seeds")}
     return out
+
+
+def oracle(config: dict) -> dict:
+    """An oracle job's keys: the oracle section, what a simulation job reads (its walking
+    protocol replays the campaign's job), the label window and threshold."""
+    return {
+        "oracle": config["oracle"],
+        **simulate(config, probe_map=False),
+        "advancement": {"window_s": config["advancement"]["window_s"]},
+        "patches": {k: config["patches"][k] for k in ("threshold_m", "threshold_fraction")},
+    }

@@ -25,7 +25,7 @@ log = logging.getLogger(__name__)
 def measure(cfg: dict, hm: Heightmap, threshold_m: float) -> OrientedMaps:
     """Coarse oriented maps of 0 / 1 (NaN unknown), one simulation per state."""
     from krocktrav.sim import robot
-    from krocktrav.sim.session import open_session
+    from krocktrav.sim.session import dropped_walk, open_session
 
     sim, tc = cfg["simulation"], cfg["plan"]["truth"]
     window = cfg["advancement"]["window_s"]
@@ -40,10 +40,6 @@ def measure(cfg: dict, hm: Heightmap, threshold_m: float) -> OrientedMaps:
     # and it stays on the map for a stride and the window at the gait's top speed.
     reach = 0.45 * (1.0 / robot.STRIDE_HZ + window)
     body = 0.45
-    dt = robot.PHYSICS_DT * robot.CONTROL_EVERY
-    warm = round(1.0 / robot.STRIDE_HZ / dt) * dt
-    win = round(window / dt) * dt
-    settle = round(sim["settle_s"] / dt) * dt
     for i, y in enumerate(ys):
         for j, x in enumerate(xs):
             if hm.distance_to_edge(x, y) < body:
@@ -52,14 +48,7 @@ def measure(cfg: dict, hm: Heightmap, threshold_m: float) -> OrientedMaps:
                 yaw = 2 * math.pi * h / k
                 if hm.distance_to_edge(x + reach * math.cos(yaw), y + reach * math.sin(yaw)) < body:
                     continue
-                z = float(hm.height_at(x, y)) + krock.standing_height_m + sim["drop_height_m"]
-                krock.reset(float(x), float(y), yaw, z)
-                krock.hold(settle)
-                krock.step(warm)
-                p0, _, _ = krock.pose_floats()
-                krock.step(win)
-                p1, _, tilt = krock.pose_floats()
-                adv = (p1[0] - p0[0]) * math.cos(yaw) + (p1[1] - p0[1]) * math.sin(yaw)
+                adv, tilt = dropped_walk(krock, hm, (x, y, yaw), sim, window)
                 probs[h, i, j] = float(adv > threshold_m and tilt < sim["max_tilt_rad"])
         log.info("truth: row %d/%d", i + 1, len(ys))
     client.disconnect()

@@ -295,6 +295,25 @@ properties:
       threads: {type: integer, minimum: 1, maximum: 1024, default: 1, description: "CPU threads per evaluation job (one job per test map); at most 1024"}
       bootstrap: {type: integer, minimum: 50, maximum: 100000, default: 1000, description: "resamples of whole runs for the 95% intervals; at most 100000 (the interval's ends are stable long before; each resample re-scores every model)"}
       threshold: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "calibrated probability above which a patch is called traversable (accuracy, precision, recall, F1, confusion matrix)"}
+  oracle:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      The simulator's own ceiling on each test map (data.oracle, learn.ceiling): a seeded
+      sample of the map's labelled poses, each re-simulated `repeats` times by the
+      dropped-robot protocol with jitter and a random gait phase; the leave-one-out mean of
+      the other repeats predicts each repeat (the oracle), beside the network on the same
+      labels
+    properties:
+      poses_per_map: {type: integer, minimum: 0, maximum: 100000, default: 32, description: "poses re-simulated per test map (half of each campaign label where the map has them); 0: no oracle stage"}
+      repeats: {type: integer, minimum: 2, maximum: 1000, default: 5, description: "re-simulations of each pose (the oracle of one repeat is the mean of the others: at least 2)"}
+      jitter_m: {type: number, minimum: 0, maximum: 0.5, default: 0.02, description: "uniform jitter of x and y, up to this (m)"}
+      jitter_deg: {type: number, minimum: 0, maximum: 45, default: 3.0, description: "uniform jitter of the heading, up to this (deg)"}
+      seed: {type: integer, minimum: 0, default: 0, description: "seed of the pose sample, the jitter and the gait phases (with the map's name)"}
+      replay_episodes: {type: integer, minimum: 1, maximum: 100000, default: 25, description: "walking: poses are drawn from each simulation job's first this many episodes (the replay walks every episode before a pose's: fewer is cheaper, the episodes are independent spawns)"}
+      phase_strides: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "walking: each repeat shifts the gait's clock by a uniform amount up to this many strides either way"}
+      protocol: {enum: [walking, dropped], default: walking, description: "walking: the campaign's run replayed to the pose and walked on from there (data.oracle); dropped: Krock dropped at the pose as nav.truth_maps does (another label: the window starts 0.2-0.7 m ahead, from a standing start)"}
   probe:
     type: object
     additionalProperties: false

@@ -321,6 +321,55 @@ class Krock:
             if walk:
                 self._walk_steps += 1
 
+    def snapshot(self) -> tuple:
+        """The whole state, the physics' and the controller's, for `restore` (free it with
+        `forget`): a walk can branch here and come back."""
+        return (
+            self.client.saveState(),
+            list(self._q_cmd),
+            self._walk_steps,
+            self._steps,
+            self._yaw0,
+            self._heading_err,
+            self._heading_int,
+        )
+
+    def restore(self, snap: tuple) -> None:
+        sid, q_cmd, self._walk_steps, self._steps, self._yaw0, err, integral = snap
+        self._heading_err, self._heading_int = err, integral
+        self.client.restoreState(sid)
+        self._q_cmd[:] = q_cmd
+        self._cache_at = -1
+
+    def forget(self, snap: tuple) -> None:
+        self.client.removeState(snap[0])
+
+    def shift_gait(self, seconds: float) -> None:
+        """Move the gait clock by `seconds` (rounded to the physics step; never before the
+        walk's start): the legs then chase targets of another phase of the stride."""
+        self._walk_steps = max(0, self._walk_steps + int(round(seconds / PHYSICS_DT)))
+
+    def displace(self, dx: float, dy: float, dyaw: float) -> None:
+        """Move the whole robot rigidly, joints and velocities kept: turned by dyaw about
+        the vertical through its pose reference (the front girdle), then by (dx, dy)."""
+        c = self.client
+        ref, _, _ = self.pose_floats()
+        com, orn = c.getBasePositionAndOrientation(self.body)
+        lin, ang = c.getBaseVelocity(self.body)
+        cs, sn = math.cos(dyaw), math.sin(dyaw)
+
+        def turn(v):
+            return (cs * v[0] - sn * v[1], sn * v[0] + cs * v[1], v[2])
+
+        rx, ry, _ = turn((com[0] - ref[0], com[1] - ref[1], 0.0))
+        new_com = (ref[0] + rx + dx, ref[1] + ry + dy, com[2])
+        new_orn = c.multiplyTransforms(
+            (0, 0, 0), c.getQuaternionFromEuler((0, 0, dyaw)), (0, 0, 0), orn
+        )[1]
+        c.resetBasePositionAndOrientation(self.body, new_com, new_orn)
+        c.resetBaseVelocity(self.body, turn(lin), turn(ang))
+        self._cache_at = -1
+
     def set_heading(self, yaw: float) -> None:
         """Change the heading the controller steers to while walking (path following).
 

@@ -5,6 +5,7 @@ nav.truth_maps), so that they simulate the same physics."""
 from __future__ import annotations
 
 import ctypes
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,3 +62,30 @@ def open_session(hm: Heightmap, robot_cfg: dict, tiles: bool = True) -> Session:
     (add_heightfield_tiles if tiles else add_heightfield)(client, hm)
     krock = robot.Krock(client, robot_cfg["urdf"], robot_cfg["gait"])
     return Session(client, krock, physics, robot_cfg)
+
+
+def dropped_walk(
+    krock: Any,
+    hm: Heightmap,
+    pose: tuple[float, float, float],
+    sim_cfg: dict,
+    window_s: float,
+    warm_strides: float = 1.0,
+) -> tuple[float, float]:
+    """The dropped-robot protocol (nav.truth_maps, data.oracle): Krock dropped at `pose`
+    (x, y, yaw), held for `simulation.settle_s`, walked `warm_strides` strides (the gait's
+    ramp-in is the first; a fraction beyond it sets the gait's phase at the window's start),
+    then `window_s`. Returns (advancement along yaw over the window in m, tilt at its end
+    in rad)."""
+    from krocktrav.sim import robot
+
+    x, y, yaw = pose
+    dt = robot.PHYSICS_DT * robot.CONTROL_EVERY
+    z = float(hm.height_at(x, y)) + krock.standing_height_m + sim_cfg["drop_height_m"]
+    krock.reset(float(x), float(y), float(yaw), z)
+    krock.hold(round(sim_cfg["settle_s"] / dt) * dt)
+    krock.step(round(warm_strides / robot.STRIDE_HZ / dt) * dt)
+    p0, _, _ = krock.pose_floats()
+    krock.step(round(window_s / dt) * dt)
+    p1, _, tilt = krock.pose_floats()
+    return (p1[0] - p0[0]) * math.cos(yaw) + (p1[1] - p0[1]) * math.sin(yaw), tilt

@@ -168,6 +168,47 @@ def cell_poses(
     return base + jitter
 
 
+def job_spawns(
+    cfg: dict, map_name: str, hm: Heightmap, seed: int, spawn: str, geometry: dict
+) -> tuple[np.ndarray, float]:
+    """The (episodes, 3) spawn poses and the episode length of one (map, seed) job: the
+    same every time (job_rng), so that a job's episodes can be walked again (data.oracle).
+
+    A probe map (its sidecar lays out cells): each job walks every cell once, in shorter
+    episodes (config `probe`); any other map takes the spawn strategy `spawn`."""
+    sim = cfg["simulation"]
+    probe = cfg["probe"] if "cells" in hm.meta else None
+    spawns = spawn_poses(
+        job_rng(map_name, seed),
+        hm,
+        1 if probe else sim["episodes_per_job"],
+        sim["spawn_margin_m"],
+        "cells" if probe else spawn,
+        footprint_m=geometry["length_m"],
+        body_box_m=(
+            geometry["tail_offset_m"],
+            geometry["head_offset_m"],
+            geometry["stance_half_width_m"],
+        ),
+        cell_jitter=(probe["jitter_m"], np.radians(probe["jitter_deg"])) if probe else (0, 0),
+    )
+    return spawns, probe["episode_s"] if probe else sim["episode_s"]
+
+
+def start_episode(krock, hm: Heightmap, sim: dict, x: float, y: float, yaw: float) -> float:
+    """Drop Krock at a spawn pose as a campaign episode starts; returns the drop height."""
+    z = float(hm.height_at(x, y)) + krock.standing_height_m + sim["drop_height_m"]
+    krock.reset(float(x), float(y), float(yaw), z)
+    return z
+
+
+def step_episode(krock, k: int, sim: dict) -> None:
+    """Step k (k >= 1) of an episode at the pose rate: standing while it settles, then
+    walking."""
+    n_settle = int(round(sim["settle_s"] * sim["pose_rate_hz"]))
+    (krock.hold if k <= n_settle else krock.step)(1.0 / sim["pose_rate_hz"])
+
+
 def run_job(
     cfg: dict,
     map_name: str,
@@ -184,35 +225,16 @@ def run_job(
     malloc_for_big_allocations()
     sim = cfg["simulation"]
     hm = Heightmap.load(heightmap_path, nodata=True)
-    rng = job_rng(map_name, seed)
     spawn = spawn or sim["spawn"]
 
     session = open_session(hm, cfg["robot"], tiles=False)
     krock, robot_meta = session.krock, session.robot_meta()
     geometry = robot_meta["geometry"]
 
-    # A probe map (its sidecar lays out cells): each job walks every cell once, in shorter
-    # episodes (config `probe`); any other map takes the configured spawn.
-    probe = cfg["probe"] if "cells" in hm.meta else None
-    spawn = "cells" if probe else spawn
-    episode_s = probe["episode_s"] if probe else sim["episode_s"]
-    spawns = spawn_poses(
-        rng,
-        hm,
-        1 if probe else sim["episodes_per_job"],
-        sim["spawn_margin_m"],
-        spawn,
-        footprint_m=geometry["length_m"],
-        body_box_m=(
-            geometry["tail_offset_m"],
-            geometry["head_offset_m"],
-            geometry["stance_half_width_m"],
-        ),
-        cell_jitter=(probe["jitter_m"], np.radians(probe["jitter_deg"])) if probe else (0, 0),
-    )
+    spawns, episode_s = job_spawns(cfg, map_name, hm, seed, spawn, geometry)
+    spawn = "cells" if "cells" in hm.meta else spawn
     dt = 1.0 / sim["pose_rate_hz"]
     n_steps = int(round(episode_s * sim["pose_rate_hz"]))
-    n_settle = int(round(sim["settle_s"] * sim["pose_rate_hz"]))
     ns_per_step = int(round(1e9 * dt))
     # Episodes sit end to end on the job clock, one step apart.
     episode_ns = (n_steps + 1) * ns_per_step
@@ -223,12 +245,11 @@ def run_job(
         xmin, xmax, ymin, ymax = hm.bounds
         margin, max_tilt = sim["edge_margin_m"], sim["max_tilt_rad"]
         for ep, (x, y, yaw) in enumerate(spawns):
-            z = float(hm.height_at(x, y)) + krock.standing_height_m + sim["drop_height_m"]
+            z = start_episode(krock, hm, sim, x, y, yaw)
             episode = Episode(ep, ep * episode_ns, float(x), float(y), float(yaw), z)
-            krock.reset(episode.x, episode.y, episode.yaw, z)
             for k in range(n_steps + 1):
                 if k > 0:
-                    (krock.hold if k <= n_settle else krock.step)(dt)
+                    step_episode(krock, k, sim)
                 t_ns = episode.start_ns + k * ns_per_step
                 pos, _, tilt = runlog.state(krock, ep, k * dt, t_ns)
                 episode.end_s = k * dt
