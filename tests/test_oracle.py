@@ -141,7 +141,7 @@ def test_a_replay_that_misses_the_logged_pose_is_refused(campaign):
     from krocktrav.errors import DataError
 
     cfg, hm, df = campaign
-    test = _test_set([1, 0]).assign(t=[2.0, 60.0], x=0.0, y=1.0, episode=[0, 1])
+    test = _test_set([1]).assign(t=60.0, episode=1)
     with pytest.raises(DataError, match="episode 1 ended before t = 60.0 s"):
         repeat_poses(cfg, "bumpy", hm, test, threshold_m=0.1)
 
