@@ -24,6 +24,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from pathlib import Path
 
 import label_figures as lf
@@ -156,7 +157,8 @@ def test_sets(results: Path) -> str:
 
 def onepass(results: Path) -> str:
     rows = _csv(results / "evaluation/models.csv")
-    full = [r for r in rows if float(r["train_fraction"]) == 1.0]
+    # The sweep points (p<i>): not the learning curve, the ensemble or its members.
+    full = [r for r in rows if re.fullmatch(r"p\d+", r["model_name"])]
     one = [r for r in full if r["model"] == "onepass"]
     if not one:
         return "This study's sweep has no one-pass network."

@@ -10,7 +10,8 @@ in them is typed by hand.
 Tables: `models` (every model on the test maps, results/evaluation/models.csv with the
 sweep's validation), `maps` (the selected model per test map, evaluation/summary.csv,
 with the oracle's AUC beside), `oracle` (the simulator's ceiling, oracle/summary.csv),
-`selection` (models/selected.json), `navigation` (plan/summary.json over all maps, and
+`ensemble` (the ensemble's means, evaluation/summary.json), `selection`
+(models/selected.json), `navigation` (plan/summary.json over all maps, and
 the paired differences), `navigation_maps` (the same per map), and the docs' figures of
 `doc_tables.py` (footprint, steady, heading, spawns, test_sets, onepass).
 """
@@ -54,7 +55,8 @@ def models(results: Path) -> str:
         "| test ECE | parameters | train s |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
+    trained = [r for r in rows if r["model_name"] != "ensemble"]
+    for r in trained:
         name = r["model_name"]
         frac = float(r["train_fraction"])
         tag = f"{name}, {frac:.0%} of runs" if frac < 1 else name
@@ -67,7 +69,40 @@ def models(results: Path) -> str:
             f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
             f"| {int(float(r['parameters'])):,} | {float(r['train_s']):.0f} |"
         )
+    for r in rows:
+        if r["model_name"] != "ensemble":
+            continue
+        # The selected model and its members ens<k>: their parameters and training time.
+        members = [t for t in trained if t["selected"] == "True" or t["model_name"][:3] == "ens"]
+        seeds = ", ".join(t["seed"] for t in members)
+        out.append(
+            f"| {r['model']} (mean probability) | seeds {seeds} | - "
+            f"| {_f(r['test_auc_mean'])} "
+            f"[{_f(r['test_auc_mean_lo'])}, {_f(r['test_auc_mean_hi'])}] "
+            f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
+            f"| {sum(int(float(t['parameters'])) for t in members):,} "
+            f"| {sum(float(t['train_s']) for t in members):.0f} |"
+        )
     return "\n".join(out)
+
+
+def ensemble(results: Path) -> str:
+    """The ensemble against the selected model, and what its spread knows of its errors."""
+    head = json.loads((results / "evaluation/summary.json").read_text())
+    if "ensemble_members" not in head:
+        return "This study trained no ensemble (`train.ensemble.members: 1`)."
+    return (
+        f"The ensemble of {head['ensemble_members']} (the selected `{head['selected']}` and "
+        f"its configuration on {head['ensemble_members'] - 1} more seeds, probabilities "
+        f"averaged): mean test AUC {_f(head['ensemble_test_auc_mean'])} "
+        f"[{_f(head['ensemble_test_auc_mean_lo'])}, {_f(head['ensemble_test_auc_mean_hi'])}] "
+        f"against the selected model's {_f(head['test_auc_mean'])}, ECE "
+        f"{_f(head['ensemble_test_ece_mean'])} against {_f(head['test_ece_mean'])}. Its "
+        f"spread (the members' standard deviation, {_f(head['ensemble_test_spread_mean_mean'])}"
+        f" on average) ranks the samples it gets wrong above those it gets right with a mean "
+        f"AUC of {_f(head['ensemble_test_spread_error_auc_mean'])} over the maps (0.5: the "
+        f"spread would say nothing of where it errs)."
+    )
 
 
 def _oracle_rows(results: Path) -> dict[str, dict]:
@@ -86,7 +121,7 @@ def maps(results: Path) -> str:
     extra = " oracle / network on its labels |" if oracle else ""
     out = [
         "| map | runs | samples | traversable | AUC [95% over runs] | accuracy (majority) "
-        f"| ECE before -> after |{extra}",
+        f"| ECE before -> after (floor) |{extra}",
         "|---|---|---|---|---|---|---|" + "---|" * bool(oracle),
     ]
     for r in rows:
@@ -106,7 +141,7 @@ def maps(results: Path) -> str:
         out.append(
             f"| {r['map']} | {r['runs']} | {r['samples']} | {_f(r['traversable_fraction'], 2)} "
             f"| {auc} | {_f(r['accuracy'])} ({_f(r['majority_accuracy'])}) "
-            f"| {_f(r['ece_before'])} -> {_f(r['ece'])} |{cell}"
+            f"| {_f(r['ece_before'])} -> {_f(r['ece'])} ({_f(r.get('ece_floor'))}) |{cell}"
         )
     return "\n".join(out)
 
@@ -174,6 +209,7 @@ TABLES = {
     "models": models,
     "maps": maps,
     "oracle": oracle,
+    "ensemble": ensemble,
     "selection": selection,
     "navigation": lambda r: navigation(r, per_map=False),
     "navigation_maps": lambda r: navigation(r, per_map=True),

@@ -176,6 +176,22 @@ def test_ece_of_perfect_and_constant_predictions():
     assert temperature_scaling.ece(np.full(1000, 0.9), y) == pytest.approx(0.4)
 
 
+def test_the_ece_floor_is_what_perfect_calibration_shows_on_as_many_samples():
+    """Labels drawn from the probabilities themselves: their ECE is the floor's, and the
+    floor falls as samples grow (as 1 / sqrt(n)); certain predictions have none."""
+    rng = np.random.default_rng(5)
+    floors = {}
+    for n in (600, 9600):
+        p = rng.uniform(0.05, 0.95, n)
+        measured = np.mean([temperature_scaling.ece(p, rng.random(n) < p) for _ in range(100)])
+        floors[n] = temperature_scaling.ece_floor(p)
+        assert floors[n] == pytest.approx(measured, rel=0.1)
+    assert floors[600] == pytest.approx(4 * floors[9600], rel=0.25)
+    assert 0.03 < floors[600] < 0.08  # a test map's size: 0.03 is below the noise
+    assert temperature_scaling.ece_floor(np.array([0.0, 1.0, 1.0])) == 0.0
+    assert temperature_scaling.ece_floor(p) == temperature_scaling.ece_floor(p)  # seeded
+
+
 def test_weighted_average_precision_equals_sklearn_on_repeated_samples():
     from sklearn.metrics import average_precision_score
 

@@ -76,6 +76,7 @@ def test_mlflow_store_as_its_users_expect(small_study):
     assert {r.data.tags["krocktrav.role"] for r in children} == {
         "sweep-point",
         "learning-curve",
+        "ensemble-member",
         "selection",
         "evaluation",
         "evaluation-summary",
@@ -99,7 +100,7 @@ def test_mlflow_store_as_its_users_expect(small_study):
         model = mlflow.models.get_model_info(m.model_uri)
         assert model.signature is not None
         flavours[m.source_run_id] = set(model.flavors)
-    assert len(flavours) == 4  # 3 points and the learning-curve model
+    assert len(flavours) == 5  # 3 points, the learning-curve model and ensemble member 1
     model_of = {r.info.run_id: r.data.tags.get("krocktrav.model") for r in runs}
     for run_id, f in flavours.items():
         assert ("sklearn" if model_of[run_id] == "hog_rf" else "pytorch") in f
@@ -122,7 +123,7 @@ def test_evaluation_tables_and_predictions(small_study):
 
     res = small_study / "results/small"
     evaluation = json.loads((res / "evaluation/small_test.json").read_text())
-    assert set(evaluation["models"]) == {"p0", "p1", "p2", "lc30"}
+    assert set(evaluation["models"]) == {"p0", "p1", "p2", "lc30", "ens1", "ensemble"}
     preds = pd.read_parquet(res / "evaluation/small_test.predictions.parquet")
     assert {"map", "index", "seed", "episode", "probability", "label", "model"} <= set(preds)
     for name, m in evaluation["models"].items():
@@ -132,7 +133,21 @@ def test_evaluation_tables_and_predictions(small_study):
         for k in ("average_precision", "f1", "ece", "ece_before", "auc_lo", "auc_hi", "tp"):
             assert k in m
     table = pd.read_csv(res / "evaluation/models.csv")
-    assert len(table) == 4 and table["selected"].sum() == 1
+    assert len(table) == 6 and table["selected"].sum() == 1
+    # The ensemble: the mean of the selected model's and ens1's calibrated probabilities,
+    # their spread the standard deviation; its test means in the summary.
+    by = {n: g["probability"].to_numpy() for n, g in preds.groupby("model")}
+    point = json.loads((res / "models/selected.json").read_text())["point"]
+    members = np.stack([by[point], by["ens1"]])
+    assert np.allclose(by["ensemble"], members.mean(axis=0))
+    spread = preds.loc[preds["model"] == "ensemble", "spread"].to_numpy()
+    assert np.allclose(spread, members.std(axis=0)) and spread.max() > 0
+    assert preds.loc[preds["model"] != "ensemble", "spread"].isna().all()
+    ens = evaluation["models"]["ensemble"]
+    assert ens["members"] == 2 and ens["spread_mean"] == pytest.approx(spread.mean())
+    summary = json.loads((res / "evaluation/summary.json").read_text())
+    assert summary["ensemble_members"] == 2
+    assert summary["ensemble_test_auc_mean"] == pytest.approx(ens["auc"])
     assert {"val_auc", "test_auc_mean", "test_auc_mean_lo", "test_maps_in_mean"} <= set(table)
     curve = pd.read_csv(res / "evaluation/learning_curve.csv")
     assert curve["fraction"].tolist() == [0.3, 1.0]
@@ -216,7 +231,8 @@ def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     after_model |= {"plan_figure", "plan_gif"}
     assert (
         set(planned)
-        == {"train", "select", "learning_curve", "probe_agreement", "all"} | after_model
+        == {"train", "select", "learning_curve", "ensemble_member", "probe_agreement", "all"}
+        | after_model
     ), planned
     assert planned["train"] == 2  # the baseline has no epochs: it stays
     assert planned["navigate"] == 2 and planned["plan_tune"] == 1  # network, network_open

@@ -34,6 +34,7 @@ train:
     - {model: [cnn], lr: [0.003], seed: [0, 1]}
     - {model: [hog_rf], seed: [0]}
   learning_curve: {fractions: [0.3]}
+  ensemble: {members: 2}  # the selected model and ens1
 evaluation:
   bootstrap: 200
 travmap:  # 8 headings at 20 cm: a few seconds by the patch path, with the selected model

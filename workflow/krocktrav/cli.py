@@ -127,11 +127,21 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--train-maps", nargs="+", required=True, help="the study's training maps")
     s.add_argument("--out", required=True)
 
-    s = cmd("train", commands.train, "train one model (a sweep point or a learning-curve model)")
+    s = cmd(
+        "train",
+        commands.train,
+        "train one model (a sweep point, a learning-curve model or an ensemble member)",
+    )
     s.add_argument("--hp", help="JSON of the point's hyperparameters")
     s.add_argument("--selected", help="selected.json: train its hyperparameters instead")
-    s.add_argument("--name", required=True, help="the model's name: p<i> or lc<percent>")
+    s.add_argument("--name", required=True, help="the model's name: p<i>, lc<percent> or ens<k>")
     s.add_argument("--fraction", type=float, default=1.0, help="share of training runs kept")
+    s.add_argument(
+        "--member",
+        type=int,
+        default=0,
+        help="with --selected: ensemble member k, trained with the seed + k",
+    )
     s.add_argument(
         "--config", required=True, help="JSON or YAML: train.device, train.learning_curve.seed"
     )

@@ -124,6 +124,11 @@ def train(a):
     if (a.hp is None) == (a.selected is None):
         raise KrockError("give one of --hp and --selected")
     hp = json.loads(a.hp) if a.hp else read_json(a.selected)["hyperparameters"]
+    if a.member:
+        if a.hp is not None or a.fraction < 1.0:
+            raise KrockError("--member k retrains the --selected configuration on every run")
+        hp = {**hp, "seed": (hp["seed"] + a.member) % 2**32}
+    role = "ensemble-member" if a.member else "learning-curve" if a.selected else "sweep-point"
     cfg = config.load(a.config)["train"]
     train.run(
         hp,
@@ -138,7 +143,7 @@ def train(a):
         a.out_dir,
         fraction=a.fraction,
         fraction_seed=cfg["learning_curve"]["seed"],  # used where fraction < 1 only
-        role="learning-curve" if a.selected else "sweep-point",
+        role=role,
     )
 
 

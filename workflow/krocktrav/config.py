@@ -322,7 +322,7 @@ def load(path: str | os.PathLike) -> dict:
 
 
 # Training keys that are not hyperparameters of a model.
-_NOT_HYPERPARAMETERS = ("sweep", "threads", "device", "learning_curve")
+_NOT_HYPERPARAMETERS = ("sweep", "threads", "device", "learning_curve", "ensemble")
 
 
 # Cached: sweep_points runs once per training job's params, and the schema is fixed.

@@ -1,9 +1,13 @@
-# Training: one job per sweep point, selection on validation only, the learning curve.
+# Training: one job per sweep point, selection on validation only, the learning curve and
+# the ensemble of the selected configuration.
 
 # The sweep points (POINTS, common.smk) and the learning-curve models lc<percent> (the
 # selected configuration on a share of the training runs).
 LC = {f"lc{f * 100:g}": f for f in config["train"]["learning_curve"]["fractions"]}
-MODELS = POINTS + list(LC)
+# Ensemble members ens<k>: the selected configuration with the seed + k (the selected model
+# is member 0).
+ENS = [f"ens{k}" for k in range(1, config["train"]["ensemble"]["members"])]
+MODELS = POINTS + list(LC) + ENS
 
 
 rule mlflow_init:
@@ -139,6 +143,48 @@ rule learning_curve:
     shell:
         "{params.malloc} krocktrav train --selected {input.selected:q} --name lc{wildcards.pct}"
         " --fraction {params.fraction} --threads {threads} --config {params.cfg}"
+        " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
+        " --geometry {input.train_geometry:q}"
+        " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"
+
+
+rule ensemble_member:
+    input:
+        **patch_files(TRAIN_MAPS),
+        code=code("train"),
+        selected=f"{R}/models/selected.json",
+        train=f"{R}/dataset/train.parquet",
+        validation=f"{R}/dataset/validation.parquet",
+        train_geometry=f"{R}/dataset/geometry.json",
+        study=f"{R}/mlflow/study.json",
+    output:
+        model=f"{R}/models/ens{{k}}/model.pt",
+        metrics=f"{R}/models/ens{{k}}/metrics.json",
+    log:
+        f"{R}/logs/train/ens{{k}}.log",
+    benchmark:
+        f"{R}/benchmarks/train/ens{{k}}.tsv"
+    wildcard_constraints:
+        k=r"[1-9][0-9]*",
+    # Between select and evaluate, as learning_curve.
+    group:
+        "post"
+    shadow:
+        SHADOW
+    conda:
+        "../../envs/learning.yaml"
+    threads: config["train"]["threads"]
+    resources:
+        mem_mb=6000,
+        runtime=120,
+    params:
+        dirs=lambda w, input: patch_dirs(input.patches),
+        out_dir=lambda w, output: os.path.dirname(output.model),
+        cfg=cfg_keys({"train": ["device"]}),
+        malloc=TORCH_ENV,
+    shell:
+        "{params.malloc} krocktrav train --selected {input.selected:q} --name ens{wildcards.k}"
+        " --member {wildcards.k} --threads {threads} --config {params.cfg}"
         " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
         " --geometry {input.train_geometry:q}"
         " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"

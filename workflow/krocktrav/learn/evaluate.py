@@ -1,9 +1,10 @@
 """Evaluation on the held-out test maps: one job per map, every model of the study.
 
-Each job scores the selected model, every other sweep point and the learning-curve models
-on its map (test metrics of unselected points fill the tables; they never choose
-anything), saves every prediction, and logs a child run of the study. The summary over a
-set of maps is its own job and its own run: adding a map adds runs, it overwrites none.
+Each job scores the selected model, every other sweep point, the learning-curve models and
+the ensemble (the selected model with its retrained seeds ens<k>, averaged) on its map
+(test metrics of unselected points fill the tables; they never choose anything), saves
+every prediction, and logs a child run of the study. The summary over a set of maps is its
+own job and its own run: adding a map adds runs, it overwrites none.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ log = logging.getLogger(__name__)
 # Metrics logged to MLflow for the selected model (test_<key>) and per model (<name>.test_...).
 LOGGED = ("auc", "average_precision", "accuracy", "precision", "recall", "f1", "ece")
 PER_MODEL_LOGGED = ("auc", "average_precision")
+# The ensemble's name in the tables: the selected model and the members ens<k> averaged.
+ENSEMBLE = "ensemble"
 
 
 def score(
@@ -47,9 +50,29 @@ def score(
         m[f"{key}_lo"], m[f"{key}_hi"] = metrics.percentile_interval(reps[key])
     m["ece_before"] = temperature_scaling.ece(raw, labels)
     m["ece"] = temperature_scaling.ece(probs, labels)
+    m["ece_floor"] = temperature_scaling.ece_floor(probs)
     m["temperature"] = float(temperature)
     m["runs"] = int(len(np.unique(runs)))
     return m, reps, probs
+
+
+def ensemble(
+    labels: np.ndarray, member_probs: np.ndarray, runs: np.ndarray, n_boot: int, threshold: float
+) -> tuple[dict, dict, np.ndarray, np.ndarray]:
+    """The ensemble's metrics from its members' calibrated probabilities (members, n): their
+    mean is its probability, their standard deviation its spread. Beside score()'s metrics:
+    the mean spread and how well the spread ranks the samples it gets wrong (AUC of spread
+    against error at `threshold`; 0.5 = the spread says nothing about where it errs)."""
+    probs = member_probs.mean(axis=0)
+    spread = member_probs.std(axis=0)
+    p = np.clip(probs, 1e-7, 1 - 1e-7)
+    m, reps, _ = score(labels, np.log(p / (1 - p)), 1.0, runs, n_boot, threshold)
+    wrong = (probs > threshold) != np.asarray(labels).astype(bool)
+    m["members"] = int(len(member_probs))
+    m["spread_mean"] = float(spread.mean()) if len(spread) else float("nan")
+    m["spread_error_auc"] = metrics.auc(wrong, spread)
+    m["error_rate"] = float(wrong.mean()) if len(wrong) else float("nan")
+    return m, reps, probs, spread
 
 
 def run(
@@ -68,8 +91,9 @@ def run(
     out_bootstrap: str,
     out_figure: str,
 ) -> dict:
-    """Evaluate every model in `model_files` (named by their folder: p<i>, lc<pct>) on one
-    test map; write metrics, predictions, bootstrap replicates and a figure; log a run."""
+    """Evaluate every model in `model_files` (named by their folder: p<i>, lc<pct>, ens<k>)
+    on one test map, and the ensemble of the selected model and the ens<k> where there are
+    members; write metrics, predictions, bootstrap replicates and a figure; log a run."""
     import pandas as pd
     import torch
 
@@ -80,7 +104,7 @@ def run(
     geometry = read_json(Path(patch_dir) / "geometry.json")
     x, labels = test.patches(), test.labels
     runs = metrics.run_ids(test.samples)
-    per_model, preds, boots = {}, [], []
+    per_model, preds, boots, member_probs = {}, [], [], []
     for f in model_files:
         name = Path(f).parent.name
         model = predictor.load(f, device)
@@ -110,8 +134,31 @@ def run(
             )
         )
         boots.append(pd.DataFrame({"model": name, "replicate": np.arange(n_boot), **reps}))
+        if name == chosen["point"] or name.startswith("ens"):
+            member_probs.append(probs)
     if chosen["point"] not in per_model:
         raise ValueError(f"selected point {chosen['point']} is not among {list(per_model)}")
+    if len(member_probs) > 1:
+        m, reps, probs, spread = ensemble(labels, np.stack(member_probs), runs, n_boot, threshold)
+        m |= {"model": f"ensemble of {len(member_probs)}", "selected": False}
+        per_model[ENSEMBLE] = m
+        log.info(
+            "ensemble of %d on %s: AUC %.4f [%.4f, %.4f], ECE %.4f; spread ranks errors "
+            "with AUC %.4f",
+            len(member_probs),
+            test_map,
+            m["auc"],
+            m["auc_lo"],
+            m["auc_hi"],
+            m["ece"],
+            m["spread_error_auc"],
+        )
+        preds.append(
+            preds[0][["map", "index", "seed", "episode", "t", "label"]].assign(
+                model=ENSEMBLE, probability=probs, probability_uncalibrated=probs, spread=spread
+            )
+        )
+        boots.append(pd.DataFrame({"model": ENSEMBLE, "replicate": np.arange(n_boot), **reps}))
     sel = per_model[chosen["point"]]
     result = {
         "map": test_map,
@@ -158,6 +205,11 @@ def _log_run(study_json, chosen, test, result, out_figure, out_json) -> None:
                     f"{n}.test_{k}": m[k]
                     for n, m in result["models"].items()
                     for k in PER_MODEL_LOGGED
+                }
+                | {
+                    f"{ENSEMBLE}.test_{k}": result["models"][ENSEMBLE][k]
+                    for k in ("ece", "spread_mean", "spread_error_auc")
+                    if ENSEMBLE in result["models"]
                 }
             )
         )

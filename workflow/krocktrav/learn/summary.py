@@ -16,7 +16,9 @@ import numpy as np
 from krocktrav.figures import pyplot, save_figure
 from krocktrav.files import atomic_path, read_json, read_parquet, write_json
 
-MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece")
+MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece", "ece_floor")
+# The ensemble's own: its members' mean spread, and how well the spread ranks its errors.
+ENSEMBLE_MEANS = ("spread_mean", "spread_error_auc")
 
 
 def _interval(values: np.ndarray) -> tuple[float, float]:
@@ -39,9 +41,11 @@ def model_table(evaluations: list[dict], bootstraps, sweep) -> object:
         per_map = {e["map"]: e["models"][name] for e in evaluations}
         row = {"model_name": name, "model": per_map[evaluations[0]["map"]]["model"]}
         row["selected"] = bool(per_map[evaluations[0]["map"]]["selected"])
-        for k in MEANS:
-            src = maps if k in ("auc", "average_precision") else evaluations
-            vals = [per_map[e["map"]][k] for e in src]
+        for k in MEANS + ENSEMBLE_MEANS:
+            src = maps if k in ("auc", "average_precision", "spread_error_auc") else evaluations
+            vals = np.array([per_map[e["map"]].get(k, np.nan) for e in src], float)
+            if k in ENSEMBLE_MEANS and not np.isfinite(vals).any():
+                continue  # a single model has no spread
             row[f"test_{k}_mean"] = float(np.nanmean(vals)) if len(vals) else float("nan")
         for k in ("auc", "average_precision"):
             reps = (
@@ -123,11 +127,27 @@ def run(
             for k in models.columns
             if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi"))
         },
+        **ensemble_means(models, evaluations),
         "files": sorted([*files, "learning_curve.png"]),
     }
     write_json(out / "summary.json", summary)
     _log_run(study_json, summary, out)
     return summary
+
+
+def ensemble_means(models, evaluations: list[dict]) -> dict:
+    """The ensemble's test means and intervals (ensemble_test_...), where the study has one."""
+    from krocktrav.learn.evaluate import ENSEMBLE
+
+    rows = models[models["model_name"] == ENSEMBLE]
+    if rows.empty:
+        return {}
+    row = rows.iloc[0]
+    return {
+        f"ensemble_{k}": float(row[k])
+        for k in models.columns
+        if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi")) and np.isfinite(row[k])
+    } | {"ensemble_members": int(evaluations[0]["models"][ENSEMBLE]["members"])}
 
 
 def learning_curve(models, chosen: dict):
@@ -239,7 +259,8 @@ def _log_run(study_json: str, summary: dict, out: Path) -> None:
                 {
                     k: summary[k]
                     for k in summary
-                    if k.startswith("test_") and isinstance(summary[k], int | float)
+                    if k.startswith(("test_", "ensemble_test_"))
+                    and isinstance(summary[k], int | float)
                 }
             )
         )

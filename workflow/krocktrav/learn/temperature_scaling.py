@@ -54,3 +54,22 @@ def ece(probs: np.ndarray, labels: np.ndarray, bins: int = BINS) -> float:
         return float("nan")
     ok = r["count"] > 0
     return float(np.sum(r["count"][ok] * np.abs(r["observed"][ok] - r["mean_predicted"][ok])) / n)
+
+
+def ece_floor(probs: np.ndarray, bins: int = BINS, draws: int = 200, seed: int = 0) -> float:
+    """The ECE that a perfectly calibrated model with these probabilities would show on as
+    many samples: labels drawn as Bernoulli(p), the mean ECE over `draws` draws (seeded).
+
+    The ECE of a finite sample is biased upwards (|observed - predicted| of a bin is never
+    negative), most where bins hold few samples: a measured ECE near its floor cannot be
+    told from perfect calibration. Samples are drawn independently; a run's samples are
+    correlated, so the true floor is higher still."""
+    p = np.asarray(probs, np.float64)
+    if len(p) == 0:
+        return float("nan")
+    idx = np.minimum((p * bins).astype(int), bins - 1)
+    onehot = np.zeros((len(p), bins))
+    onehot[np.arange(len(p)), idx] = 1.0
+    y = np.random.default_rng(seed).random((draws, len(p))) < p
+    # Per bin: |sum of labels - sum of predictions| / n, summed over bins, is the ECE.
+    return float(np.mean(np.abs(y @ onehot - p @ onehot).sum(axis=1)) / len(p))

@@ -261,6 +261,13 @@ properties:
             default: [0.1, 0.3]
             description: shares of the training runs; [] = no learning curve
           seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0, description: "seeds which runs are kept"}
+      ensemble:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the selected configuration retrained with the seeds seed + 1 .. seed + members - 1 (models ens1, ens2, ...); evaluation scores the members' mean probability and their spread (docs/learning.md)"
+        properties:
+          members: {type: integer, minimum: 1, maximum: 32, default: 4, description: "models in the ensemble, the selected one included; 1 = no ensemble"}
   travmap:
     type: object
     additionalProperties: false
