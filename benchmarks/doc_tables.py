@@ -282,6 +282,19 @@ def _min_s(seconds: float) -> str:
     return f"{int(seconds // 60)} min {round(seconds % 60)} s"
 
 
+def _oracle_cost(results: Path, jobs: int, cpu: float, wall: float) -> str:
+    table = results / "oracle/summary.csv"
+    if not jobs or not table.exists():
+        return "no oracle stage in this study"
+    rows = [r for r in _csv(table) if r["map"] != "all"]
+    walks = sum(int(r["poses"]) * (int(r["repeats"]) + 1) for r in rows)
+    return (
+        f"{jobs} jobs (one per test map), {walks:,} walked windows (each pose's "
+        f"repeats and its unjittered branch) after replaying the campaign jobs: {cpu:.0f} "
+        f"CPU-s, {wall:.0f} s of job wall time"
+    )
+
+
 def cost(results: Path) -> str:
     """What the study cost: its fresh-clone wall time (results/benchmarks/fresh_clone.json,
     written by benchmarks/fresh_clone.sh) and the jobs' benchmark tables per stage."""
@@ -327,7 +340,7 @@ def cost(results: Path) -> str:
             f"{cpu:,.0f} CPU-s in {jobs} jobs: simulation {c('simulate'):.0f}, navigation "
             f"walks {c('navigate'):.0f} + tuning walks {c('plan_tune_walks'):.0f}, training "
             f"{c('train'):.0f}, evaluation {c('evaluate'):.0f}, traversability maps "
-            f"{c('travmap'):.0f}, patches {c('patches'):.0f}",
+            f"{c('travmap'):.0f}, the oracle {c('oracle'):.0f}, patches {c('patches'):.0f}",
         ),
         (
             "the study's whole CPU (Snakemake and every job, `benchmarks/fresh_clone.sh`)",
@@ -365,6 +378,10 @@ def cost(results: Path) -> str:
         (
             "evaluation",
             f"{n('evaluate')} jobs (every model on each test map): {c('evaluate'):.0f} CPU-s",
+        ),
+        (
+            "the oracle (re-simulations of test poses)",
+            _oracle_cost(results, n("oracle"), c("oracle"), w("oracle")),
         ),
         (
             "navigation benchmark",

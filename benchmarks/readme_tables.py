@@ -72,8 +72,9 @@ def models(results: Path) -> str:
     for r in rows:
         if r["model_name"] != "ensemble":
             continue
-        # The selected model and its members ens<k>: their parameters and training time.
-        members = [t for t in trained if t["selected"] == "True" or t["model_name"][:3] == "ens"]
+        # Member 0 and the ens<k>: their parameters and training time.
+        base = json.loads((results / "evaluation/summary.json").read_text())["ensemble_base"]
+        members = [t for t in trained if t["model_name"] == base or t["model_name"][:3] == "ens"]
         seeds = ", ".join(t["seed"] for t in members)
         out.append(
             f"| {r['model']} (mean probability) | seeds {seeds} | - "
@@ -92,11 +93,11 @@ def ensemble(results: Path) -> str:
     if "ensemble_members" not in head:
         return "This study trained no ensemble (`train.ensemble.members: 1`)."
     return (
-        f"The ensemble of {head['ensemble_members']} (the selected `{head['selected']}` and "
-        f"its configuration on {head['ensemble_members'] - 1} more seeds, probabilities "
+        f"The ensemble of {head['ensemble_members']} (`{head['ensemble_base']}` and its "
+        f"configuration on {head['ensemble_members'] - 1} more seeds, probabilities "
         f"averaged): mean test AUC {_f(head['ensemble_test_auc_mean'])} "
         f"[{_f(head['ensemble_test_auc_mean_lo'])}, {_f(head['ensemble_test_auc_mean_hi'])}] "
-        f"against the selected model's {_f(head['test_auc_mean'])}, ECE "
+        f"against the selected `{head['selected']}`'s {_f(head['test_auc_mean'])}, ECE "
         f"{_f(head['ensemble_test_ece_mean'])} against {_f(head['test_ece_mean'])}. Its "
         f"spread (the members' standard deviation, {_f(head['ensemble_test_spread_mean_mean'])}"
         f" on average) ranks the samples it gets wrong above those it gets right with a mean "

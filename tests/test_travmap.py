@@ -260,6 +260,41 @@ def test_run_writes_the_documented_files(tmp_path):
     assert picture.shape[0] > 300 and picture.shape[1] > 600
 
 
+def test_an_ensemble_map_holds_the_spread_of_its_members(tmp_path):
+    """With a member (the same network, another seed) the folder gains spread.npy: per
+    heading and grid point the standard deviation of the two maps (|p0 - p1| / 2), unknown
+    where they are; the probabilities stay the first model's. Another network is refused."""
+    from krocktrav.errors import DataError
+    from krocktrav.use import oriented_maps, travmap
+
+    hm = _terrain()
+    hm.save(tmp_path / "bumpy.npy")
+    torch.manual_seed(0)
+    first = _model_file(tmp_path / "m0.pt", hm=hm)
+    torch.manual_seed(1)
+    second = _model_file(tmp_path / "m1.pt", hm=hm)
+    npy = str(tmp_path / "bumpy.npy")
+    info = travmap.run(npy, first, str(tmp_path / "ens"), 8, 5, member_paths=[second])
+    alone = []
+    for m, n in ((first, "a"), (second, "b")):
+        travmap.run(npy, m, str(tmp_path / n), 8, 5)
+        alone.append(np.load(tmp_path / n / "headings.npy"))
+    maps = oriented_maps.load_dir(tmp_path / "ens")
+    assert np.array_equal(maps.probs, alone[0], equal_nan=True)
+    expected = np.abs(alone[0] - alone[1]) / 2
+    assert np.allclose(maps.spread, expected, atol=1e-6, equal_nan=True)
+    assert np.array_equal(np.isnan(maps.spread), np.isnan(alone[0]))
+    assert np.nanmax(maps.spread) > 0.01  # two seeds disagree somewhere
+    assert info["spread"]["members"] == 2 and info["files"]["spread"] == "spread.npy"
+    assert maps.info["spread"]["mean"] == pytest.approx(float(np.nanmean(expected)), rel=1e-5)
+    assert (tmp_path / "ens" / "spread.png").stat().st_size > 0
+    assert oriented_maps.load_dir(tmp_path / "a").spread is None
+    torch.manual_seed(2)
+    cnn = _model_file(tmp_path / "cnn.pt", name="cnn")
+    with pytest.raises(DataError, match="cnn.pt: ensemble member cnn does not match"):
+        travmap.run(npy, first, str(tmp_path / "bad"), 8, 5, member_paths=[cnn])
+
+
 def test_bad_input_is_named(tmp_path):
     """Missing or unreadable model, a model without or with another patch geometry, a map
     smaller than one patch: each a KrockError naming the file."""

@@ -157,6 +157,22 @@ def test_evaluation_tables_and_predictions(small_study):
     assert log.count("val AUC") >= 3 and "samples/s" in log  # one line per epoch
 
 
+def test_the_maps_carry_the_ensembles_spread(small_study):
+    """travmap.model is the selected model, so its maps hold the spread of it and ens1:
+    unknown where the map is, zero nowhere it matters, recorded in the sidecar."""
+    from krocktrav.use import oriented_maps
+
+    for name in ("small_test", "small_dem"):
+        folder = small_study / "results/small/travmap" / name
+        maps = oriented_maps.load_dir(folder)
+        assert maps.spread is not None and maps.spread.shape == maps.probs.shape
+        assert np.array_equal(np.isnan(maps.spread), np.isnan(maps.probs))
+        assert np.nanmax(maps.spread) > 0 and np.nanmin(maps.spread) >= 0
+        assert maps.info["spread"]["members"] == 2
+        assert maps.info["spread"]["models"][1].endswith("models/ens1/model.pt")
+        assert (folder / "spread.png").stat().st_size > 0
+
+
 def test_the_oracle_replays_the_campaign_and_scores_the_network(small_study):
     """The oracle stage of the small study: every sampled pose replayed to the bit, its
     repeats labelled, and a summary whose figures recompute from the table and the

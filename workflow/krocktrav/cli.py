@@ -177,6 +177,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--predictions", required=True, help="<map>.predictions.parquet")
     s.add_argument("--bootstrap-out", required=True, help="<map>.bootstrap.parquet")
     s.add_argument("--figure", required=True, help="<map>.png: ROC, PR, reliability")
+    s.add_argument(
+        "--ensemble-base",
+        default="selected",
+        help="member 0 of the ensemble with the ens<k> models: a point p<i> or 'selected'",
+    )
 
     s = cmd("evaluation-summary", commands.evaluation_summary, "tables over a set of test maps")
     s.add_argument("--evaluations", nargs="+", required=True, help="<map>.json files")
@@ -199,6 +204,12 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--method", choices=["auto", "one-pass", "patches"], default="auto")
     s.add_argument("--threads", type=int, default=2)
     s.add_argument("--tile-px", type=int, default=2000, help="map samples per tile side")
+    s.add_argument(
+        "--member",
+        action="append",
+        default=[],
+        help="the same network on another seed (model.pt; repeat it): write the ensemble's spread",
+    )
 
     s = cmd(
         "ship-model",

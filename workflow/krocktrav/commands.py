@@ -172,6 +172,7 @@ def evaluate(a):
         out_predictions=a.predictions,
         out_bootstrap=a.bootstrap_out,
         out_figure=a.figure,
+        ensemble_base=a.ensemble_base,
     )
 
 
@@ -203,6 +204,7 @@ def travmap(a):
         method=a.method,
         threads=a.threads,
         tile_px=a.tile_px,
+        member_paths=a.member,
     )
     out = os.path.join(out_dir, info["files"].get("geotiff") or info["files"]["min"])
     print(f"{info['map']}: {info['method']} map in {info['seconds']:.1f} s -> {out}")

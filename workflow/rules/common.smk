@@ -221,6 +221,22 @@ else:
     ][:1]
 
 
+# The ensemble (train.ensemble; rules/train.smk, ensemble_member): the maps' model's
+# configuration retrained with the seed + k (ens<k>), so that its maps carry the spread;
+# the selected model's when the maps use a model from elsewhere. That model is member 0.
+ENS = [f"ens{k}" for k in range(1, config["train"]["ensemble"]["members"])]
+if config["travmap"]["model"] in POINTS:
+    ENS_BASE = config["travmap"]["model"]
+    ENS_BASE_INFO = f"{R}/models/{ENS_BASE}/metrics.json"
+else:
+    ENS_BASE, ENS_BASE_INFO = "selected", f"{R}/models/selected.json"
+TRAVMAP_MEMBERS = (
+    [f"{R}/models/{e}/model.pt" for e in ENS]
+    if config["travmap"]["model"] == "selected" or config["travmap"]["model"] in POINTS
+    else []
+)
+
+
 def travmap_geometry(wildcards):
     """The patch geometry the model must agree with: the map's own patches for a test map;
     the training set's for an apply map and the selected model; none for an apply map and

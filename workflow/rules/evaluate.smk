@@ -38,12 +38,14 @@ rule evaluate:
         dir=lambda w, input: os.path.dirname(input.patches[0]),
         cfg=cfg_keys({"evaluation": ["bootstrap", "threshold"], "train": ["device"]}),
         malloc=TORCH_ENV,
+        ensemble_base=ENS_BASE,
     shell:
         "{params.malloc} krocktrav evaluate --threads {threads} --config {params.cfg}"
         " --selected {input.selected:q} --models {input.models:q} --test {input.test:q}"
         " --patches {params.dir:q} --study {input.study:q} --out {output.metrics:q}"
         " --predictions {output.predictions:q} --bootstrap-out {output.bootstrap:q}"
-        " --figure {output.figure:q} > {log:q} 2>&1"
+        " --figure {output.figure:q} --ensemble-base {params.ensemble_base}"
+        " > {log:q} 2>&1"
 
 
 rule evaluation_summary:

@@ -4,9 +4,7 @@
 # The sweep points (POINTS, common.smk) and the learning-curve models lc<percent> (the
 # selected configuration on a share of the training runs).
 LC = {f"lc{f * 100:g}": f for f in config["train"]["learning_curve"]["fractions"]}
-# Ensemble members ens<k>: the selected configuration with the seed + k (the selected model
-# is member 0).
-ENS = [f"ens{k}" for k in range(1, config["train"]["ensemble"]["members"])]
+# Ensemble members ENS (common.smk): the maps' model's configuration with the seed + k.
 MODELS = POINTS + list(LC) + ENS
 
 
@@ -152,7 +150,7 @@ rule ensemble_member:
     input:
         **patch_files(TRAIN_MAPS),
         code=code("train"),
-        selected=f"{R}/models/selected.json",
+        base=ENS_BASE_INFO,
         train=f"{R}/dataset/train.parquet",
         validation=f"{R}/dataset/validation.parquet",
         train_geometry=f"{R}/dataset/geometry.json",
@@ -183,7 +181,7 @@ rule ensemble_member:
         cfg=cfg_keys({"train": ["device"]}),
         malloc=TORCH_ENV,
     shell:
-        "{params.malloc} krocktrav train --selected {input.selected:q} --name ens{wildcards.k}"
+        "{params.malloc} krocktrav train --selected {input.base:q} --name ens{wildcards.k}"
         " --member {wildcards.k} --threads {threads} --config {params.cfg}"
         " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
         " --geometry {input.train_geometry:q}"

@@ -90,10 +90,12 @@ def run(
     out_predictions: str,
     out_bootstrap: str,
     out_figure: str,
+    ensemble_base: str = "selected",
 ) -> dict:
     """Evaluate every model in `model_files` (named by their folder: p<i>, lc<pct>, ens<k>)
-    on one test map, and the ensemble of the selected model and the ens<k> where there are
-    members; write metrics, predictions, bootstrap replicates and a figure; log a run."""
+    on one test map, and the ensemble of `ensemble_base` (a point, or the selected one)
+    and the ens<k> where there are members; write metrics, predictions, bootstrap
+    replicates and a figure; log a run."""
     import pandas as pd
     import torch
 
@@ -105,6 +107,8 @@ def run(
     x, labels = test.patches(), test.labels
     runs = metrics.run_ids(test.samples)
     per_model, preds, boots, member_probs = {}, [], [], []
+    # The ensemble: its base model (member 0) and the ens<k> retrained from it.
+    base = chosen["point"] if ensemble_base == "selected" else ensemble_base
     for f in model_files:
         name = Path(f).parent.name
         model = predictor.load(f, device)
@@ -134,13 +138,13 @@ def run(
             )
         )
         boots.append(pd.DataFrame({"model": name, "replicate": np.arange(n_boot), **reps}))
-        if name == chosen["point"] or name.startswith("ens"):
+        if name == base or name.startswith("ens"):
             member_probs.append(probs)
     if chosen["point"] not in per_model:
         raise ValueError(f"selected point {chosen['point']} is not among {list(per_model)}")
     if len(member_probs) > 1:
         m, reps, probs, spread = ensemble(labels, np.stack(member_probs), runs, n_boot, threshold)
-        m |= {"model": f"ensemble of {len(member_probs)}", "selected": False}
+        m |= {"model": f"ensemble of {len(member_probs)}", "selected": False, "base": base}
         per_model[ENSEMBLE] = m
         log.info(
             "ensemble of %d on %s: AUC %.4f [%.4f, %.4f], ECE %.4f; spread ranks errors "

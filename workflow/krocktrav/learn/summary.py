@@ -147,7 +147,10 @@ def ensemble_means(models, evaluations: list[dict]) -> dict:
         f"ensemble_{k}": float(row[k])
         for k in models.columns
         if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi")) and np.isfinite(row[k])
-    } | {"ensemble_members": int(evaluations[0]["models"][ENSEMBLE]["members"])}
+    } | {
+        "ensemble_members": int(evaluations[0]["models"][ENSEMBLE]["members"]),
+        "ensemble_base": evaluations[0]["models"][ENSEMBLE]["base"],
+    }
 
 
 def learning_curve(models, chosen: dict):

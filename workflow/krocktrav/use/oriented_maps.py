@@ -2,7 +2,8 @@
 heading (the network's traversability maps, the terrain-only and the simulator's own).
 
 A folder holds `headings.npy` (K, ny, nx) float32 probabilities (NaN = unknown),
-`min.npy` and `mean.npy` over headings, and `travmap.json`: headings_rad (2 pi k / K),
+`min.npy` and `mean.npy` over headings, optionally `spread.npy` (K, ny, nx): the standard
+deviation of an ensemble's probabilities, and `travmap.json`: headings_rad (2 pi k / K),
 resolution_m (grid spacing), origin_m (world x, y of grid point (0, 0)), shape, unknown
 fractions and whatever the maker adds (docs/formats.md, `travmap/<map>/`).
 """
@@ -18,6 +19,7 @@ from krocktrav.errors import DataError
 from krocktrav.files import read_json, read_npy, write_json, write_npy
 
 FILES = {"headings": "headings.npy", "min": "min.npy", "mean": "mean.npy"}
+SPREAD = "spread.npy"  # an ensemble's spread beside the model's own probabilities
 SIDECAR = "travmap.json"
 
 
@@ -30,9 +32,18 @@ class OrientedMaps:
     xs: np.ndarray  # (nx,) world x of the grid's columns
     ys: np.ndarray  # (ny,) world y of the grid's rows
     info: dict = field(default_factory=dict)
+    # (K, ny, nx) float32: the standard deviation of an ensemble's probabilities, or None.
+    spread: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.probs = np.asarray(self.probs, dtype=np.float32)
+        if self.spread is not None:
+            self.spread = np.asarray(self.spread, dtype=np.float32)
+            if self.spread.shape != self.probs.shape:
+                raise DataError(
+                    f"spread of shape {self.spread.shape} beside probabilities of shape "
+                    f"{self.probs.shape}"
+                )
         self.headings_rad = np.asarray(self.headings_rad, dtype=np.float64)
         self.xs, self.ys = np.asarray(self.xs, float), np.asarray(self.ys, float)
         k, ny, nx = self.probs.shape
@@ -71,14 +82,21 @@ class OrientedMaps:
 
 
 def load(npy: str | Path, sidecar: str | Path) -> OrientedMaps:
-    """Read `headings.npy` and its `travmap.json` (the layout `save` writes)."""
+    """Read `headings.npy` and its `travmap.json` (the layout `save` writes), and the
+    spread beside them where the sidecar names one."""
     probs = read_npy(npy)
     info = read_json(sidecar)
+    spread = read_npy(Path(npy).parent / SPREAD) if info.get("spread") else None
     try:
         k, ny, nx = probs.shape
         d, (x0, y0) = float(info["resolution_m"]), info["origin_m"]
         maps = OrientedMaps(
-            probs, info["headings_rad"], x0 + d * np.arange(nx), y0 + d * np.arange(ny), info
+            probs,
+            info["headings_rad"],
+            x0 + d * np.arange(nx),
+            y0 + d * np.arange(ny),
+            info,
+            spread,
         )
     except KeyError as e:
         raise DataError(f"{sidecar}: oriented-map sidecar has no {e}") from e
@@ -97,6 +115,8 @@ def save(maps: OrientedMaps, out_dir: str | Path, files: dict | None = None, **i
     write_npy(out / FILES["headings"], maps.probs)
     write_npy(out / FILES["min"], minimum)
     write_npy(out / FILES["mean"], mean)
+    if maps.spread is not None:
+        write_npy(out / SPREAD, maps.spread)
     # The maps' own geometry wins over what the maker passes (the same keys, from them).
     sidecar = {
         **info,
@@ -111,6 +131,13 @@ def save(maps: OrientedMaps, out_dir: str | Path, files: dict | None = None, **i
         },
         "files": files if files is not None else info.get("files", list(FILES.values())),
     }
+    if maps.spread is not None:
+        sidecar["spread"] = {
+            **info.get("spread", {}),
+            "file": SPREAD,
+            "mean": float(np.nanmean(maps.spread)) if np.isfinite(maps.spread).any() else None,
+            "max": float(np.nanmax(maps.spread)) if np.isfinite(maps.spread).any() else None,
+        }
     write_json(out / SIDECAR, sidecar)
     return sidecar
 

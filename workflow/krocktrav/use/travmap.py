@@ -36,6 +36,7 @@ from krocktrav.world.heightmap import Heightmap
 __all__ = [
     "FILES",
     "GEOTIFF_FILES",
+    "SPREAD_FILES",
     "TILE_PX",
     "TravMap",
     "check_fits",
@@ -71,6 +72,8 @@ FILES = {
     "headings_png": "headings.png",
     "view3d_png": "view3d.png",
 }
+# With an ensemble's members: its spread and its picture.
+SPREAD_FILES = {"spread": oriented_maps.SPREAD, "spread_png": "spread.png"}
 # A GeoTIFF DEM's map: one GeoTIFF instead of the arrays.
 GEOTIFF_FILES = {"geotiff": "travmap.tif"} | {k: v for k, v in FILES.items() if k.endswith("_png")}
 # Pictures of a big map are drawn from a decimated copy of at most this many grid points
@@ -109,6 +112,28 @@ def _preview(hm: Heightmap, tm: TravMap) -> tuple[Heightmap, TravMap]:
     return small, sub
 
 
+def _spread(hm, pred, tm: TravMap, member_paths, model_path, how) -> np.ndarray | None:
+    """The standard deviation over the model and its ensemble members of the calibrated
+    probability at every grid point and heading (NaN where unknown); None without members.
+    A member must be the same network on the same patch geometry."""
+    if not member_paths:
+        return None
+    from krocktrav.learn import predictor
+
+    stride_px, method, tile_px = how
+    probs = [tm.probability]
+    for f in member_paths:
+        member = predictor.load(f)
+        if member.name != pred.name or member.geometry != pred.geometry:
+            raise DataError(
+                f"{f}: ensemble member {member.name} does not match {model_path} "
+                f"({pred.name}; a member is the same network on the same patch geometry)"
+            )
+        n = len(tm.headings_rad)
+        probs.append(compute_tiled(hm, member, n, stride_px, method, tile_px).probability)
+    return np.std(np.stack(probs), axis=0).astype(np.float32)
+
+
 def default_out_dir(heightmap_path: str) -> str:
     """<heightmap name>_travmap, in the current folder."""
     return f"{Path(heightmap_path).stem}_travmap"
@@ -125,6 +150,7 @@ def run(
     method: str = "auto",
     threads: int = 2,
     tile_px: int = TILE_PX,
+    member_paths: list[str] | None = None,
 ) -> dict:
     """Write the oriented map of one heightmap by one model file into `out_dir`
     (docs/formats.md): the arrays (or, for a GeoTIFF DEM, one GeoTIFF), travmap.json and
@@ -136,7 +162,10 @@ def run(
     cut for this map; a model of another geometry (patch resolution or calibration) is
     refused. `run_info_json` (selected.json or a point's metrics.json) gives the model's
     MLflow run id for the record. `n_headings` and `stride_px` None: the config's
-    defaults (travmap.headings, travmap.stride_px)."""
+    defaults (travmap.headings, travmap.stride_px). `member_paths`: model files of the
+    same network on other seeds (the study's ensemble): the folder then holds the spread
+    of the model's and their probabilities (spread.npy, spread.png); the probabilities
+    stay the model's own."""
     import torch
 
     from krocktrav import config
@@ -166,6 +195,14 @@ def run(
     out = Path(out_dir)
     gx, gy = grid_xy(hm, stride_px)
     files = GEOTIFF_FILES if as_geotiff else FILES
+    spread = None
+    if member_paths and as_geotiff:
+        raise DataError(
+            f"{heightmap_path}: an ensemble's spread (--members) is written for heightmap "
+            "arrays only, not yet into a GeoTIFF; run without --members"
+        )
+    if spread_files := (member_paths and SPREAD_FILES):
+        files = {**files, **spread_files}
     if as_geotiff:
         # Streamed: each tile goes to the GeoTIFF; only the minimum (for its unknown
         # fraction) and a decimated copy (for the pictures) stay whole.
@@ -208,6 +245,7 @@ def run(
         shape = [n_headings, len(gy), len(gx)]
     else:
         tm = compute_tiled(hm, pred, n_headings, stride_px, method, tile_px)
+        spread = _spread(hm, pred, tm, member_paths, model_path, (stride_px, method, tile_px))
         pic_hm, pic_tm = _preview(hm, tm)
         unknown = {
             "headings": float(np.isnan(tm.probability).mean()),
@@ -256,7 +294,23 @@ def run(
             "nodata": "NaN",
             "source": ref.source,
         }
+    if spread is not None:
+        info["spread"] = {
+            "members": 1 + len(member_paths),
+            "models": [str(model_path), *map(str, member_paths)],
+            "value": "standard deviation over the ensemble's members of the calibrated "
+            "probability (headings.npy holds the first member's own)",
+        }
     travmap_figures.draw_all(pic_hm, pic_tm, name, out, files)
+    if spread is not None:
+        q = max(1, -(-max(spread.shape[1:]) // _PREVIEW_SIDE))
+        travmap_figures.draw_spread(
+            pic_hm,
+            pic_tm,
+            np.fmax.reduce(spread[:, ::q, ::q], axis=0),
+            name,
+            out / files["spread_png"],
+        )
     if as_geotiff:
         write_json(out / oriented_maps.SIDECAR, info)
     else:  # the arrays and the sidecar through the one writer of the oriented-map files
@@ -267,6 +321,7 @@ def run(
             tm.headings_rad,
             tm.origin_m[0] + d * np.arange(nx),
             tm.origin_m[1] + d * np.arange(ny),
+            spread=spread,
         )
         oriented_maps.save(maps, out, **info)
     log.info("travmap %s: %s, unknown %s -> %s", name, tm.method, unknown, out)

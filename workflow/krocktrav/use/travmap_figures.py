@@ -1,6 +1,6 @@
 """Pictures of an oriented traversability map: the minimum over headings beside the
-hillshade, a small multiple of 8 headings, and one 3-D view. Unknown is one colour
-(UNKNOWN) that the probability colour map never takes."""
+hillshade, a small multiple of 8 headings, one 3-D view, and an ensemble's spread. Unknown
+is one colour (UNKNOWN) that the probability colour map never takes."""
 
 from __future__ import annotations
 
@@ -123,6 +123,39 @@ def draw_headings(hm: Heightmap, tm, name: str, path: Path) -> None:
         ax.set_yticks([])
     fig.colorbar(im, ax=axes, shrink=0.7, label=_LABEL)
     fig.suptitle(f"{name}: traversability by heading (arrow)", fontsize=9)
+    _save(fig, path)
+
+
+def draw_spread(hm: Heightmap, tm, spread_max: np.ndarray, name: str, path: Path) -> None:
+    """Hillshade | the ensemble's largest spread over headings on it: where the members
+    disagree, the map knows least."""
+    plt = pyplot()
+    import matplotlib
+
+    ext_map, ext_grid = _extents(hm, tm)
+    sx, sy = hm.size_m
+    w = 4.2 * sx / max(sx, sy)
+    fig, axes = plt.subplots(1, 2, figsize=(2 * w + 1.6, 4.6), layout="constrained")
+    for ax in axes:
+        _shade(hm, ax, ext_map)
+        ax.set_xlabel("x (m)")
+    cmap = matplotlib.colormaps["magma"].with_extremes(bad=UNKNOWN)
+    top = float(np.nanmax(spread_max)) if np.isfinite(spread_max).any() else 1.0
+    im = axes[1].imshow(
+        np.ma.masked_invalid(spread_max),
+        cmap=cmap,
+        vmin=0,
+        vmax=max(top, 1e-6),
+        extent=ext_grid,
+        origin="lower",
+        alpha=0.8,
+        interpolation="nearest",
+    )
+    axes[0].set_title(f"{name}: hillshade", fontsize=9)
+    axes[1].set_title("ensemble spread, largest over headings", fontsize=9)
+    axes[0].set_ylabel("y (m)")
+    fig.colorbar(im, ax=axes[1], shrink=0.8, label="standard deviation of P(traversable)")
+    fig.legend(handles=[_unknown_patch()], loc="lower center", fontsize=7, frameon=False)
     _save(fig, path)
 
 
