@@ -39,6 +39,11 @@ def _f(v, d: int = 3) -> str:
     return "-" if math.isnan(x) else f"{x:.{d}f}"
 
 
+def _int(v) -> str:
+    """An integer column that a row with NaN made float in the CSV ("1.0" -> "1")."""
+    return str(int(float(v)))
+
+
 def _rows(path: Path) -> list[dict]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
@@ -63,7 +68,7 @@ def models(results: Path) -> str:
         tag += ", selected" if r["selected"] == "True" else ""
         lr = "-" if r["model"] == "hog_rf" else r["lr"]
         out.append(
-            f"| {r['model']} ({tag}) | {lr}, {r['seed']} | {_f(r['val_auc'])} "
+            f"| {r['model']} ({tag}) | {lr}, {_int(r['seed'])} | {_f(r['val_auc'])} "
             f"| {_f(r['test_auc_mean'])} "
             f"[{_f(r['test_auc_mean_lo'])}, {_f(r['test_auc_mean_hi'])}] "
             f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
@@ -73,9 +78,10 @@ def models(results: Path) -> str:
         if r["model_name"] != "ensemble":
             continue
         # Member 0 and the ens<k>: their parameters and training time.
-        base = json.loads((results / "evaluation/summary.json").read_text())["ensemble_base"]
+        head = json.loads((results / "evaluation/summary.json").read_text())
+        base = head.get("ensemble_base", head["selected"])  # studies before 4e366b0
         members = [t for t in trained if t["model_name"] == base or t["model_name"][:3] == "ens"]
-        seeds = ", ".join(t["seed"] for t in members)
+        seeds = ", ".join(sorted((_int(t["seed"]) for t in members), key=int))
         out.append(
             f"| {r['model']} (mean probability) | seeds {seeds} | - "
             f"| {_f(r['test_auc_mean'])} "
@@ -93,7 +99,8 @@ def ensemble(results: Path) -> str:
     if "ensemble_members" not in head:
         return "This study trained no ensemble (`train.ensemble.members: 1`)."
     return (
-        f"The ensemble of {head['ensemble_members']} (`{head['ensemble_base']}` and its "
+        f"The ensemble of {head['ensemble_members']} "
+        f"(`{head.get('ensemble_base', head['selected'])}` and its "
         f"configuration on {head['ensemble_members'] - 1} more seeds, probabilities "
         f"averaged): mean test AUC {_f(head['ensemble_test_auc_mean'])} "
         f"[{_f(head['ensemble_test_auc_mean_lo'])}, {_f(head['ensemble_test_auc_mean_hi'])}] "
@@ -102,7 +109,8 @@ def ensemble(results: Path) -> str:
         f"spread (the members' standard deviation, {_f(head['ensemble_test_spread_mean_mean'])}"
         f" on average) ranks the samples it gets wrong above those it gets right with a mean "
         f"AUC of {_f(head['ensemble_test_spread_error_auc_mean'])} over the maps (0.5: the "
-        f"spread would say nothing of where it errs)."
+        f"spread would say nothing of where it errs); the mean probability's own closeness "
+        f"to the threshold ranks them with {_f(head.get('ensemble_test_margin_error_auc_mean'))}."
     )
 
 

@@ -279,7 +279,8 @@ def test_an_ensemble_map_holds_the_spread_of_its_members(tmp_path):
     for m, n in ((first, "a"), (second, "b")):
         travmap.run(npy, m, str(tmp_path / n), 8, 5)
         alone.append(np.load(tmp_path / n / "headings.npy"))
-    maps = oriented_maps.load_dir(tmp_path / "ens")
+    assert oriented_maps.load_dir(tmp_path / "ens").spread is None  # only when asked
+    maps = oriented_maps.load_dir(tmp_path / "ens", with_spread=True)
     assert np.array_equal(maps.probs, alone[0], equal_nan=True)
     expected = np.abs(alone[0] - alone[1]) / 2
     assert np.allclose(maps.spread, expected, atol=1e-6, equal_nan=True)
@@ -288,7 +289,7 @@ def test_an_ensemble_map_holds_the_spread_of_its_members(tmp_path):
     assert info["spread"]["members"] == 2 and info["files"]["spread"] == "spread.npy"
     assert maps.info["spread"]["mean"] == pytest.approx(float(np.nanmean(expected)), rel=1e-5)
     assert (tmp_path / "ens" / "spread.png").stat().st_size > 0
-    assert oriented_maps.load_dir(tmp_path / "a").spread is None
+    assert oriented_maps.load_dir(tmp_path / "a", with_spread=True).spread is None
     torch.manual_seed(2)
     cnn = _model_file(tmp_path / "cnn.pt", name="cnn")
     with pytest.raises(DataError, match="cnn.pt: ensemble member cnn does not match"):
@@ -391,12 +392,14 @@ def test_adding_a_test_map_and_an_apply_map_plans_only_their_jobs(finished_copy)
         "test_set": 1,
         "evaluate": 1,
         "travmap": 2,
+        "oracle": 1,  # its poses re-simulated
         # Leaves that gather every test map (none is upstream of the model).
         "trajectories": 1,  # one job draws every study map
         "contact_sheet": 1,
         "drops_summary": 1,
         "dataset_card": 1,
         "evaluation_summary": 1,
+        "oracle_summary": 1,
         "explain": 1,  # Grad-CAM galleries draw from every test map
         "all": 1,
     }, counts
@@ -439,6 +442,7 @@ AGGREGATES = (
     "drops_summary",
     "dataset_card",
     "evaluation_summary",
+    "oracle_summary",
     "explain",
     "all",
 )

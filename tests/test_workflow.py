@@ -164,7 +164,7 @@ def test_the_maps_carry_the_ensembles_spread(small_study):
 
     for name in ("small_test", "small_dem"):
         folder = small_study / "results/small/travmap" / name
-        maps = oriented_maps.load_dir(folder)
+        maps = oriented_maps.load_dir(folder, with_spread=True)
         assert maps.spread is not None and maps.spread.shape == maps.probs.shape
         assert np.array_equal(np.isnan(maps.spread), np.isnan(maps.probs))
         assert np.nanmax(maps.spread) > 0 and np.nanmin(maps.spread) >= 0

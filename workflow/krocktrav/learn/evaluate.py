@@ -62,7 +62,8 @@ def ensemble(
     """The ensemble's metrics from its members' calibrated probabilities (members, n): their
     mean is its probability, their standard deviation its spread. Beside score()'s metrics:
     the mean spread and how well the spread ranks the samples it gets wrong (AUC of spread
-    against error at `threshold`; 0.5 = the spread says nothing about where it errs)."""
+    against error at `threshold`; 0.5 = the spread says nothing about where it errs),
+    beside how well the mean probability's closeness to `threshold` alone ranks them."""
     probs = member_probs.mean(axis=0)
     spread = member_probs.std(axis=0)
     p = np.clip(probs, 1e-7, 1 - 1e-7)
@@ -71,6 +72,9 @@ def ensemble(
     m["members"] = int(len(member_probs))
     m["spread_mean"] = float(spread.mean()) if len(spread) else float("nan")
     m["spread_error_auc"] = metrics.auc(wrong, spread)
+    # The yardstick: the probability's own closeness to the threshold ranks errors too (a
+    # spread is largest near 0.5); a spread that knows more must beat it.
+    m["margin_error_auc"] = metrics.auc(wrong, -np.abs(probs - threshold))
     m["error_rate"] = float(wrong.mean()) if len(wrong) else float("nan")
     return m, reps, probs, spread
 
@@ -212,7 +216,7 @@ def _log_run(study_json, chosen, test, result, out_figure, out_json) -> None:
                 }
                 | {
                     f"{ENSEMBLE}.test_{k}": result["models"][ENSEMBLE][k]
-                    for k in ("ece", "spread_mean", "spread_error_auc")
+                    for k in ("ece", "spread_mean", "spread_error_auc", "margin_error_auc")
                     if ENSEMBLE in result["models"]
                 }
             )

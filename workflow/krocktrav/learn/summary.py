@@ -18,7 +18,7 @@ from krocktrav.files import atomic_path, read_json, read_parquet, write_json
 
 MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece", "ece_floor")
 # The ensemble's own: its members' mean spread, and how well the spread ranks its errors.
-ENSEMBLE_MEANS = ("spread_mean", "spread_error_auc")
+ENSEMBLE_MEANS = ("spread_mean", "spread_error_auc", "margin_error_auc")
 
 
 def _interval(values: np.ndarray) -> tuple[float, float]:
@@ -42,7 +42,8 @@ def model_table(evaluations: list[dict], bootstraps, sweep) -> object:
         row = {"model_name": name, "model": per_map[evaluations[0]["map"]]["model"]}
         row["selected"] = bool(per_map[evaluations[0]["map"]]["selected"])
         for k in MEANS + ENSEMBLE_MEANS:
-            src = maps if k in ("auc", "average_precision", "spread_error_auc") else evaluations
+            ranked = ("auc", "average_precision", "spread_error_auc", "margin_error_auc")
+            src = maps if k in ranked else evaluations
             vals = np.array([per_map[e["map"]].get(k, np.nan) for e in src], float)
             if k in ENSEMBLE_MEANS and not np.isfinite(vals).any():
                 continue  # a single model has no spread

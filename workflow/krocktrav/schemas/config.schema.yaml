@@ -265,9 +265,9 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: "the selected configuration retrained with the seeds seed + 1 .. seed + members - 1 (models ens1, ens2, ...); evaluation scores the members' mean probability and their spread (docs/learning.md)"
+        description: "the configuration of the maps' model (travmap.model where it is this study's, else the selected one) retrained with the seeds seed + 1 .. seed + members - 1 (models ens1, ens2, ...); evaluation scores the members' mean probability and their spread, and the traversability maps carry the spread (docs/learning.md)"
         properties:
-          members: {type: integer, minimum: 1, maximum: 32, default: 4, description: "models in the ensemble, the selected one included; 1 = no ensemble"}
+          members: {type: integer, minimum: 1, maximum: 32, default: 3, description: "models in the ensemble, the maps' model included (each more member is one more training, evaluation and map per test map); 1 = no ensemble"}
   travmap:
     type: object
     additionalProperties: false

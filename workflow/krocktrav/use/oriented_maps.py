@@ -81,12 +81,13 @@ class OrientedMaps:
         return np.rint(np.asarray(yaw) / (2 * np.pi / k)).astype(np.int64) % k
 
 
-def load(npy: str | Path, sidecar: str | Path) -> OrientedMaps:
-    """Read `headings.npy` and its `travmap.json` (the layout `save` writes), and the
-    spread beside them where the sidecar names one."""
+def load(npy: str | Path, sidecar: str | Path, with_spread: bool = False) -> OrientedMaps:
+    """Read `headings.npy` and its `travmap.json` (the layout `save` writes); with
+    `with_spread` also the spread beside them where the sidecar names one (a planner that
+    does not use it needs no spread.npy among its inputs)."""
     probs = read_npy(npy)
     info = read_json(sidecar)
-    spread = read_npy(Path(npy).parent / SPREAD) if info.get("spread") else None
+    spread = read_npy(Path(npy).parent / SPREAD) if with_spread and info.get("spread") else None
     try:
         k, ny, nx = probs.shape
         d, (x0, y0) = float(info["resolution_m"]), info["origin_m"]
@@ -142,7 +143,7 @@ def save(maps: OrientedMaps, out_dir: str | Path, files: dict | None = None, **i
     return sidecar
 
 
-def load_dir(folder: str | Path) -> OrientedMaps:
-    """The maps of a folder written by `save`."""
+def load_dir(folder: str | Path, with_spread: bool = False) -> OrientedMaps:
+    """The maps of a folder written by `save` (and their spread, `with_spread`)."""
     folder = Path(folder)
-    return load(folder / FILES["headings"], folder / SIDECAR)
+    return load(folder / FILES["headings"], folder / SIDECAR, with_spread)
