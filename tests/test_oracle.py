@@ -132,7 +132,8 @@ def test_walking_repeats_replay_the_campaign_to_the_bit(campaign):
     np.testing.assert_allclose(first["replay_advancement"], adv.loc[first.index], atol=0.03)
     spread = table.groupby("index")["advancement"].agg(["min", "max"])
     assert (spread["max"] - spread["min"] > 1e-4).all()  # jitter and phase change the walk
-    assert (table["phase_strides"].abs() <= 0.1).all()
+    shift = table["phase_strides"].abs()
+    assert (shift <= cfg["oracle"]["phase_strides"]).all() and shift.max() > 0
 
 
 def test_a_replay_that_misses_the_logged_pose_is_refused(campaign):

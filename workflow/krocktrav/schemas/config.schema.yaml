@@ -319,7 +319,7 @@ properties:
       jitter_deg: {type: number, minimum: 0, maximum: 45, default: 3.0, description: "uniform jitter of the heading, up to this (deg)"}
       seed: {type: integer, minimum: 0, default: 0, description: "seed of the pose sample, the jitter and the gait phases (with the map's name)"}
       replay_episodes: {type: integer, minimum: 1, maximum: 100000, default: 25, description: "walking: poses are drawn from each simulation job's first this many episodes (the replay walks every episode before a pose's: fewer is cheaper, the episodes are independent spawns)"}
-      phase_strides: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "walking: each repeat shifts the gait's clock by a uniform amount up to this many strides either way"}
+      phase_strides: {type: number, minimum: 0, maximum: 0.5, default: 0.5, description: "walking: each repeat shifts the gait's clock by a uniform amount up to this many strides either way (0.5: a random phase, which a heightmap patch cannot see; 0.1 keeps near the campaign's own)"}
       protocol: {enum: [walking, dropped], default: walking, description: "walking: the campaign's run replayed to the pose and walked on from there (data.oracle); dropped: Krock dropped at the pose as nav.truth_maps does (another label: the window starts 0.2-0.7 m ahead, from a standing start)"}
   probe:
     type: object
