@@ -74,7 +74,7 @@ def _walking(cfg, map_name, hm, poses, jitter, phase, spawn) -> dict:
     the tip-over, per pose the replay's error and its unjittered branch."""
     from krocktrav.sim import robot
     from krocktrav.sim.session import open_session
-    from krocktrav.sim.simulate import job_spawns, start_episode, step_episode
+    from krocktrav.sim.simulate import episode_end, job_spawns, start_episode, step_episode
 
     sim, window = cfg["simulation"], cfg["advancement"]["window_s"]
     rate = sim["pose_rate_hz"]
@@ -89,7 +89,7 @@ def _walking(cfg, map_name, hm, poses, jitter, phase, spawn) -> dict:
     seeds, episodes = poses["seed"].to_numpy(), poses["episode"].to_numpy()
     steps = np.rint(poses["t"].to_numpy() * rate).astype(int)
     heading = poses["heading"].to_numpy(np.float64)
-    xmin, xmax, ymin, ymax = hm.bounds
+    bounds = hm.bounds
     for seed in np.unique(seeds):
         # A fresh world per seed, as each campaign job had: PyBullet's state carries from
         # one episode into the next, so the job is replayed from its first episode.
@@ -115,9 +115,7 @@ def _walking(cfg, map_name, hm, poses, jitter, phase, spawn) -> dict:
                         pos[0] - poses["x"].iloc[i], pos[1] - poses["y"].iloc[i]
                     )
                     branches.append((i, krock.snapshot()))
-                # The campaign's ends (sim.simulate.run_job): a tip-over, the edge margin.
-                margin = min(pos[0] - xmin, xmax - pos[0], pos[1] - ymin, ymax - pos[1])
-                if tilt > sim["max_tilt_rad"] or margin < sim["edge_margin_m"]:
+                if episode_end(pos, tilt, bounds, sim):  # where the campaign's ended
                     break
         # Branches after the main line: a restore would change what follows it.
         for i, snap in branches:
@@ -252,9 +250,10 @@ def resimulate(
     malloc_for_big_allocations()
     thr = threshold_m(cfg["patches"], load_calibration(calibration))
     test = read_parquet(test_parquet)
-    if missing := TEST_COLUMNS - set(test.columns):
-        raise DataError(f"{test_parquet}: no column(s) {sorted(missing)} (a test set?)")
     hm = Heightmap.load(heightmap, nodata=True)
-    table = repeat_poses(cfg, map_name, hm, test, thr, spawn)
+    try:
+        table = repeat_poses(cfg, map_name, hm, test, thr, spawn)
+    except DataError as e:  # name the file the test set came from
+        raise DataError(f"{test_parquet}: {e}") from None
     write_parquet(out, table)
     return table

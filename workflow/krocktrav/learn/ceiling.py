@@ -61,13 +61,7 @@ def pose_arrays(table: pd.DataFrame, probability: pd.Series) -> dict:
         "map": str(table["map"].iloc[0]),
         "labels": table["label"].to_numpy().reshape(-1, r).astype(np.float64),
         "campaign": first["campaign_label"].to_numpy().astype(np.float64),
-        "runs": (
-            first["map"].astype(str)
-            + "/"
-            + first["seed"].astype(str)
-            + "/"
-            + first["episode"].astype(str)
-        ).to_numpy(),
+        "runs": metrics.run_ids(first),
         "p": probability.loc[idx].to_numpy(np.float64),
     }
 
@@ -82,17 +76,18 @@ def score(a: dict, n_boot: int) -> dict:
         "poses": int(len(labels)),
         "repeats": r,
         "runs": int(len(np.unique(runs))),
-        "dropped_traversable": float(y.mean()),
+        "repeats_traversable": float(y.mean()),
         "campaign_traversable": float(campaign.mean()),
         "repeatability": repeatability(labels),
         "campaign_agreement": float((labels == campaign[:, None]).mean()),
         "single_class": bool(len(y) == 0 or y.min() == y.max()),
     }
     if not out["single_class"]:
-        o_reps = metrics.bootstrap_replicates(y, loo_scores(labels).ravel(), runs_r, n_boot=n_boot)
-        n_reps = metrics.bootstrap_replicates(y, np.repeat(p, r), runs_r, n_boot=n_boot)
-        out["oracle_auc"] = metrics.auc(y, loo_scores(labels).ravel())
-        out["network_auc"] = metrics.auc(y, np.repeat(p, r))
+        oracle, network = loo_scores(labels).ravel(), np.repeat(p, r)
+        o_reps = metrics.bootstrap_replicates(y, oracle, runs_r, n_boot=n_boot)
+        n_reps = metrics.bootstrap_replicates(y, network, runs_r, n_boot=n_boot)
+        out["oracle_auc"] = metrics.auc(y, oracle)
+        out["network_auc"] = metrics.auc(y, network)
         out["gap"] = out["oracle_auc"] - out["network_auc"]
         for name, reps in (
             ("oracle_auc", o_reps),

@@ -1,7 +1,7 @@
 """Evaluation on the held-out test maps: one job per map, every model of the study.
 
 Each job scores the selected model, every other sweep point, the learning-curve models and
-the ensemble (the selected model with its retrained seeds ens<k>, averaged) on its map
+the ensemble (the maps' model with its retrained seeds ens<k>, averaged) on its map
 (test metrics of unselected points fill the tables; they never choose anything), saves
 every prediction, and logs a child run of the study. The summary over a set of maps is its
 own job and its own run: adding a map adds runs, it overwrites none.
@@ -24,7 +24,7 @@ log = logging.getLogger(__name__)
 # Metrics logged to MLflow for the selected model (test_<key>) and per model (<name>.test_...).
 LOGGED = ("auc", "average_precision", "accuracy", "precision", "recall", "f1", "ece")
 PER_MODEL_LOGGED = ("auc", "average_precision")
-# The ensemble's name in the tables: the selected model and the members ens<k> averaged.
+# The ensemble's name in the tables: member 0 (the maps' model) and the ens<k> averaged.
 ENSEMBLE = "ensemble"
 
 

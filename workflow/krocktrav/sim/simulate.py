@@ -209,6 +209,18 @@ def step_episode(krock, k: int, sim: dict) -> None:
     (krock.hold if k <= n_settle else krock.step)(1.0 / sim["pose_rate_hz"])
 
 
+def episode_end(pos, tilt: float, bounds: tuple, sim: dict) -> str | None:
+    """Why a campaign episode ends at this state, or None: tipped over ("flipped": the
+    body's up axis tilted from world z past `max_tilt_rad`, a fall in pitch or in roll) or
+    within `edge_margin_m` of the map's `bounds` (xmin, xmax, ymin, ymax: "edge")."""
+    if tilt > sim["max_tilt_rad"]:
+        return "flipped"
+    xmin, xmax, ymin, ymax = bounds
+    if min(pos[0] - xmin, xmax - pos[0], pos[1] - ymin, ymax - pos[1]) < sim["edge_margin_m"]:
+        return "edge"
+    return None
+
+
 def run_job(
     cfg: dict,
     map_name: str,
@@ -242,8 +254,7 @@ def run_job(
     episodes: list[Episode] = []
     with atomic_path(out_mcap) as tmp:
         runlog = RunLog(tmp)
-        xmin, xmax, ymin, ymax = hm.bounds
-        margin, max_tilt = sim["edge_margin_m"], sim["max_tilt_rad"]
+        bounds = hm.bounds
         for ep, (x, y, yaw) in enumerate(spawns):
             z = start_episode(krock, hm, sim, x, y, yaw)
             episode = Episode(ep, ep * episode_ns, float(x), float(y), float(yaw), z)
@@ -253,12 +264,8 @@ def run_job(
                 t_ns = episode.start_ns + k * ns_per_step
                 pos, _, tilt = runlog.state(krock, ep, k * dt, t_ns)
                 episode.end_s = k * dt
-                # Tilt of the body's up axis from world z: a fall in pitch or in roll.
-                if tilt > max_tilt:
-                    episode.end_reason = "flipped"
-                    break
-                if min(pos[0] - xmin, xmax - pos[0], pos[1] - ymin, ymax - pos[1]) < margin:
-                    episode.end_reason = "edge"
+                if end := episode_end(pos, tilt, bounds, sim):
+                    episode.end_reason = end
                     break
             episodes.append(episode)
             log.info(

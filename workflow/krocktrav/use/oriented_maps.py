@@ -133,11 +133,12 @@ def save(maps: OrientedMaps, out_dir: str | Path, files: dict | None = None, **i
         "files": files if files is not None else info.get("files", list(FILES.values())),
     }
     if maps.spread is not None:
+        known = maps.spread[np.isfinite(maps.spread)]
         sidecar["spread"] = {
             **info.get("spread", {}),
             "file": SPREAD,
-            "mean": float(np.nanmean(maps.spread)) if np.isfinite(maps.spread).any() else None,
-            "max": float(np.nanmax(maps.spread)) if np.isfinite(maps.spread).any() else None,
+            "mean": float(known.mean()) if known.size else None,
+            "max": float(known.max()) if known.size else None,
         }
     write_json(out / SIDECAR, sidecar)
     return sidecar
