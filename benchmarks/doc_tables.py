@@ -52,17 +52,33 @@ def _roles(results: Path) -> dict:
 def footprint(results: Path) -> str:
     cal = _json(results, "calibration.json")
     f, g = cal["footprint"], _json(results, "dataset/geometry.json")
-    return (
+    flat = (
         f"On this study (`calibration.json` `footprint`, `dataset/geometry.json`): over "
         f"{f['measured_s']:.2f} s of steady walking on a plane the body reaches "
         f"**{f['behind_m']:.3f} m** behind the pose (`{f['rearmost_link']}`; 95th "
         f"percentile over samples {f['behind_p95_m']:.3f} m), {f['ahead_m']:.3f} m ahead "
         f"(`{f['foremost_link']}`), {f['left_m']:.3f} m to the left and {f['right_m']:.3f} m "
-        f"to the right. With the {cal['window_s']:g} s window the patch is "
-        f"**{g['pixels']} x {g['pixels']} px** at {g['resolution_m']:g} m: "
-        f"{g['behind_m']:.2f} m behind the pose and {g['ahead_m']:.2f} m ahead "
-        f"({f['ahead_m']:.3f} m of body plus the calibrated p99 advancement, "
-        f"{cal['max_advancement_m']:.3f} m)."
+        f"to the right; with the {cal['window_s']:g} s window and the calibrated p99 "
+        f"advancement ({cal['max_advancement_m']:.3f} m) that is "
+        f"{f['behind_m']:.3f} m behind and {f['ahead_m'] + cal['max_advancement_m']:.3f} m "
+        f"ahead."
+    )
+    t = g.get("terrain_footprint") or {}
+    if t.get("quantile") is None:
+        return flat + (
+            f" The patch is **{g['pixels']} x {g['pixels']} px** at {g['resolution_m']:g} m: "
+            f"{g['behind_m']:.2f} m behind the pose and {g['ahead_m']:.2f} m ahead (the "
+            f"flat-ground footprint only: `footprint.quantile` is null)."
+        )
+    return flat + (
+        f" On the training maps (`footprint.json`, {t['samples']:,} windows) "
+        f"{100 * t['quantile']:g}% of the windows keep the body within "
+        f"**{t['behind_m']:.3f} m** behind, {t['ahead_m']:.3f} m ahead and "
+        f"{t['side_m']:.3f} m to the side (largest: {t['behind_max_m']:.3f}, "
+        f"{t['ahead_max_m']:.3f}, {t['side_max_m']:.3f} m). The patch covers the farther "
+        f"of the two: **{g['pixels']} x {g['pixels']} px** at {g['resolution_m']:g} m, "
+        f"{g['behind_m']:.2f} m behind the pose, {g['ahead_m']:.2f} m ahead and "
+        f"{(g['pixels'] - 1) / 2 * g['resolution_m']:.2f} m to either side."
     )
 
 

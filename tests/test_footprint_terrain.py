@@ -1,11 +1,11 @@
-"""benchmarks/footprint_terrain.py rebuilds the body from a real MCAP's logged pose and joints:
-its link boxes must be those the simulation itself had at every state."""
+"""krocktrav.data.footprint rebuilds the body from a real MCAP's logged pose and joints: its
+link boxes must be those the simulation itself had at every state; its study job (footprint
+.json) takes them from the pose and advancement tables as the workflow writes them."""
 
 from __future__ import annotations
 
-import importlib.util
+import json
 import math
-import sys
 
 import numpy as np
 import pandas as pd
@@ -13,18 +13,13 @@ import pytest
 
 from conftest import ROOT
 from krocktrav.config import validate
-from krocktrav.data.poses import read_mcap
+from krocktrav.data import footprint as ft
+from krocktrav.data.poses import mcap_to_parquet, read_mcap
+from krocktrav.errors import DataError
 from krocktrav.sim.runlog import RunLog
 from krocktrav.sim.session import open_session
 from krocktrav.sim.simulate import start_episode, step_episode
 from krocktrav.world.heightmap import Heightmap
-
-_spec = importlib.util.spec_from_file_location(
-    "footprint_terrain", ROOT / "benchmarks/footprint_terrain.py"
-)
-ft = importlib.util.module_from_spec(_spec)
-sys.modules["footprint_terrain"] = ft
-_spec.loader.exec_module(ft)
 
 URDF = str(ROOT / "robots/krock/krock.urdf")
 # Spawns (x, y, yaw): one along world x, one along world y, so that a patch frame turned
@@ -110,3 +105,50 @@ def test_body_rebuilt_from_the_log_matches_the_simulation(walked):
         assert 0.45 < r["behind_m"] < 0.53, r["behind_m"]
         assert r["advance_m"] > 0.2, r["advance_m"]
         assert r["ahead_m"] - r["ahead_t0_m"] == pytest.approx(r["advance_m"], abs=0.05)
+
+
+def test_study_job_measures_the_tables_the_workflow_writes(walked, tmp_path):
+    """footprint.run on the run's pose table and an advancement-like table of its windows:
+    the quantile 1 reach is the largest measured, the same as measuring directly; an
+    advancement table without its pose table is named."""
+    path, _ = walked
+    poses = tmp_path / "poses" / "flat" / "seed0.parquet"
+    poses.parent.mkdir(parents=True)
+    mcap_to_parquet(str(path), str(poses))
+    df, meta = read_mcap(path)
+    rows = df[np.isclose(df["t"], 2.5) | np.isclose(df["t"], 2.0)]
+    adv = pd.DataFrame(
+        {
+            "map": "flat",
+            "seed": 0,
+            "episode": rows["episode"].to_numpy(),
+            "t": rows["t"].to_numpy(),
+            "x": rows["x"].to_numpy(),
+            "y": rows["y"].to_numpy(),
+            "heading": [SPAWNS[e][2] for e in rows["episode"]],
+            "failure": False,
+        }
+    )
+    table = tmp_path / "advancement" / "flat" / "seed0.parquet"
+    table.parent.mkdir(parents=True)
+    adv.to_parquet(table)
+    cfg = validate(
+        {
+            "maps": {"train": ["x"], "test": ["y"]},
+            "robot": {"urdf": URDF},
+            "advancement": {"window_s": 1.5},
+            "footprint": {"quantile": 1.0, "samples_per_map": 100, "every_s": 0.1},
+        }
+    )
+    out = tmp_path / "footprint.json"
+    info = ft.run(cfg, [str(poses)], [str(table)], str(out))
+    assert json.loads(out.read_text()) == info
+    assert info["samples"] == len(adv) == 4 and info["maps"]["flat"]["samples"] == 4
+    direct = ft.measure(df, meta["robot"]["joint_names"], adv, 1.5, 0.1, URDF)
+    for k in ft.REACH:
+        assert info[f"{k}_m"] == pytest.approx(direct[f"{k}_m"].max())
+    assert 0.45 < info["behind_m"] < 0.6 and info["ahead_m"] > 0.3
+    with pytest.raises(DataError, match="other/seed0.parquet"):
+        ft.run(cfg, [str(poses)], [str(tmp_path / "advancement/other/seed0.parquet")], str(out))
+    off = ft.run({**cfg, "footprint": {**cfg["footprint"], "quantile": None}}, [], [], str(out))
+    assert off["quantile"] is None and "behind_m" not in off

@@ -31,8 +31,24 @@ def test_geometry_from_robot_and_calibration():
     assert fine.pixels == 121 and fine.pose_col == 36
     with pytest.raises(ValueError, match="must be > 0"):
         geometry({**ROBOT, "behind_m": -0.04}, {"max_advancement_m": 0.7}, 0.02)
-    with pytest.raises(ValueError, match="sideways"):
-        geometry({**ROBOT, "left_m": 0.7}, {"max_advancement_m": 0.1}, 0.02)
+    # A body reaching farther sideways than the square's half width widens the square
+    # (18 behind + 22 ahead + 1 = 41 px cover 0.40 m; 0.7 m needs 71 px).
+    wide = geometry({**ROBOT, "left_m": 0.7}, {"max_advancement_m": 0.1}, 0.02)
+    assert wide.pixels == 71 and wide.half_width_m >= 0.7 - 1e-12
+    assert wide.behind_m >= 0.36 and wide.ahead_m >= 0.44 - 1e-12
+
+
+def test_geometry_covers_the_reach_measured_on_terrain():
+    """footprint.json (data.footprint) widens each side where the body reached farther on
+    the training maps than on flat ground, and only there; a null quantile changes nothing."""
+    flat = geometry(ROBOT, {"max_advancement_m": 0.7}, 0.02)
+    terrain = {"quantile": 0.99, "behind_m": 0.6, "ahead_m": 0.8, "side_m": 0.2}
+    geo = geometry(ROBOT, {"max_advancement_m": 0.7}, 0.02, terrain)
+    assert geo.required_behind_m == 0.6 and geo.pose_col == 30
+    assert geo.required_ahead_m == pytest.approx(0.84)  # the flat reach is farther
+    assert geo.pixels == 30 + 42 + 1 and geo.pixels > flat.pixels
+    off = geometry(ROBOT, {"max_advancement_m": 0.7}, 0.02, {"quantile": None})
+    assert off == flat
 
 
 def test_vectorised_cut_equals_the_loop_on_a_non_square_map():

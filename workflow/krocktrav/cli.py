@@ -100,7 +100,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--advancement", nargs="+", required=True)
     s.add_argument("--drops", nargs="+", required=True, help="their .drops.json files")
     s.add_argument("--calibration", required=True)
+    s.add_argument("--footprint", help="footprint.json: the body's reach on terrain")
     s.add_argument("--out-dir", required=True)
+
+    s = cmd("footprint", commands.footprint, "measure the body's reach on the training maps")
+    s.add_argument("--config", required=True)
+    s.add_argument("--poses", nargs="+", required=True, help="pose tables <map>/seed<k>.parquet")
+    s.add_argument("--advancement", nargs="+", required=True, help="their advancement tables")
+    s.add_argument("--out", required=True, help="footprint.json")
 
     s = cmd("dataset", commands.dataset, "assemble the train and validation sets")
     s.add_argument("--config", required=True)

@@ -80,7 +80,14 @@ def patches(a):
     from krocktrav.data import patches
 
     cfg = config.load(a.config)
-    patches.run(cfg, a.heightmap, a.advancement, a.calibration, a.out_dir, a.drops)
+    patches.run(cfg, a.heightmap, a.advancement, a.calibration, a.out_dir, a.drops, a.footprint)
+
+
+def footprint(a):
+    from krocktrav import config
+    from krocktrav.data import footprint
+
+    footprint.run(config.load(a.config), a.poses, a.advancement, a.out)
 
 
 def dataset(a):

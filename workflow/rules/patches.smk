@@ -1,3 +1,39 @@
+# The body's reach over the window on the training maps (every patch covers it).
+rule footprint:
+    input:
+        code=code("footprint"),
+        poses=[f"{R}/poses/{m}/seed{s}.parquet" for m in TRAIN_MAPS for s in seeds(m)],
+        advancement=[
+            f"{R}/advancement/{m}/seed{s}.parquet"
+            for m in TRAIN_MAPS
+            for s in seeds(m)
+        ],
+        urdf=URDF,
+    output:
+        f"{R}/footprint.json",
+    log:
+        f"{R}/logs/footprint.log",
+    benchmark:
+        f"{R}/benchmarks/footprint.tsv"
+    group:
+        "prep"
+    shadow:
+        SHADOW
+    conda:
+        "../../envs/simulation.yaml"
+    params:
+        cfg=cfg_keys(
+            {
+                "footprint": ["quantile", "samples_per_map", "every_s", "seed"],
+                "advancement": ["window_s"],
+                "robot": ["urdf"],
+            }
+        ),
+    shell:
+        "krocktrav footprint --config {params.cfg} --poses {input.poses:q}"
+        " --advancement {input.advancement:q} --out {output:q} > {log:q} 2>&1"
+
+
 rule patches:
     input:
         code=code("patches"),
@@ -11,6 +47,7 @@ rule patches:
             f"{R}/advancement/{w.map}/seed{{seed}}.drops.json", seed=seeds(w.map)
         ),
         calibration=f"{R}/calibration.json",
+        footprint=f"{R}/footprint.json",
     output:
         patches=f"{R}/patches/{{map}}/patches.npy",
         samples=f"{R}/patches/{{map}}/samples.parquet",
@@ -33,5 +70,5 @@ rule patches:
     shell:
         "krocktrav patches --config {params.cfg} --heightmap {input.heights:q}"
         " --advancement {input.advancement:q} --drops {input.drops:q}"
-        " --calibration {input.calibration:q}"
+        " --calibration {input.calibration:q} --footprint {input.footprint:q}"
         " --out-dir {params.out_dir:q} > {log:q} 2>&1"

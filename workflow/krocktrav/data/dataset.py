@@ -35,6 +35,7 @@ _SHARED_GEOMETRY = (
     "threshold_m",
     "window_s",
     "heading_window_s",
+    "terrain_footprint",  # footprint.json: the same for every map of a study
 )
 
 

@@ -13,16 +13,16 @@ are relative to the terrain height at the pose itself (bilinear), not at the pat
 
 from __future__ import annotations
 
-import math
 import os
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pandas as pd
 
+from krocktrav.data.patch_geometry import PatchGeometry, geometry
 from krocktrav.errors import DataError, MissingFileError
 from krocktrav.files import read_npy, read_parquet, write_json, write_npy, write_parquet
 from krocktrav.world.heightmap import Heightmap
@@ -33,74 +33,6 @@ _EDGE_EPS_PX = 1e-6
 # Patches post-processed together: about this many bytes, so they are still in the
 # core's cache (L2) when their pose height is subtracted.
 _BLOCK_BYTES = 1 << 20
-
-
-@dataclass(frozen=True)
-class PatchGeometry:
-    resolution_m: float
-    behind_m: float  # whole pixels: behind_px * resolution_m
-    ahead_m: float  # whole pixels: ahead_px * resolution_m
-    pixels: int  # patches are pixels x pixels, pixels = behind_px + ahead_px + 1 (odd)
-    required_behind_m: float = 0.0  # before rounding up to whole pixels
-    required_ahead_m: float = 0.0
-
-    @property
-    def pose_col(self) -> int:
-        return int(round(self.behind_m / self.resolution_m))
-
-    @property
-    def pose_row(self) -> int:
-        return (self.pixels - 1) // 2
-
-    @property
-    def half_width_m(self) -> float:
-        """Lateral reach on either side of the heading line."""
-        return (self.pixels - 1) / 2 * self.resolution_m
-
-    def offsets(self) -> tuple[np.ndarray, np.ndarray]:
-        """Forward (s) and leftward (l) offsets in metres of every pixel, shape (pixels, pixels)."""
-        n, res = self.pixels, self.resolution_m
-        forward = -self.behind_m + np.arange(n) * res
-        left = self.half_width_m - np.arange(n) * res
-        return np.meshgrid(forward, left)  # S[r, c] = forward[c], L[r, c] = left[r]
-
-
-def geometry(footprint: dict, calibration: dict, resolution_m: float) -> PatchGeometry:
-    """Patch extent from the body's measured footprint and the calibrated reach.
-
-    behind = how far the body reaches behind the pose over a gait cycle (every link, the
-    hind feet included); ahead = how far it reaches ahead of the pose + the calibrated
-    maximum flat-ground advancement over the window. Pixels = extent / resolution, each
-    side rounded up; one pixel is added ahead if needed to make the side odd, so the
-    heading line runs through the middle row. The square's half width must cover the
-    body's lateral reach (it does by far for Krock).
-    """
-    behind = footprint["behind_m"]
-    ahead = footprint["ahead_m"] + calibration["max_advancement_m"]
-    if not (behind > 0 and ahead > 0 and resolution_m > 0):
-        raise DataError(
-            f"patch geometry: behind {behind} m, ahead {ahead} m and resolution "
-            f"{resolution_m} m must be > 0 (footprint {footprint}, calibration "
-            f"max advancement {calibration['max_advancement_m']} m)"
-        )
-    behind_px = math.ceil(behind / resolution_m - 1e-9)
-    ahead_px = math.ceil(ahead / resolution_m - 1e-9)
-    ahead_px += (behind_px + ahead_px) % 2
-    geo = PatchGeometry(
-        resolution_m,
-        behind_px * resolution_m,
-        ahead_px * resolution_m,
-        behind_px + ahead_px + 1,
-        behind,
-        ahead,
-    )
-    side = max(footprint.get("left_m", 0.0), footprint.get("right_m", 0.0))
-    if side > geo.half_width_m:
-        raise DataError(
-            f"patch geometry: the body reaches {side:.3f} m sideways, beyond the square "
-            f"patch's half width {geo.half_width_m:.3f} m"
-        )
-    return geo
 
 
 def _check_poses(hm: Heightmap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> None:
@@ -291,18 +223,24 @@ def run(
     calibration_path: str,
     out_dir: str,
     drops_jsons: list[str] | None = None,
+    terrain_footprint: str | None = None,
 ) -> dict:
     """Cut and label the patches of one map; returns what geometry.json holds.
+
+    `terrain_footprint` (footprint.json, data.footprint) widens the patch to the body's
+    reach measured on the training maps (patches.geometry).
 
     `drops_jsons` (the .drops.json beside each advancement table) give the map's episode
     count by end reason (flips) and its cleaning counts, for the dataset card."""
     from krocktrav.data.calibration_file import load_calibration
+    from krocktrav.files import read_json
 
     pcfg = cfg["patches"]
     hm = Heightmap.load(heightmap_path, nodata=True)
     cal = load_calibration(calibration_path)
     footprint = cal["footprint"]
-    geo = geometry(footprint, cal, pcfg["resolution_m"])
+    terrain = read_json(terrain_footprint) if terrain_footprint else None
+    geo = geometry(footprint, cal, pcfg["resolution_m"], terrain)
     thr = threshold_m(pcfg, cal)
     df, empty = _read_runs(advancement_parquets)
     if df.empty:
@@ -356,6 +294,7 @@ def run(
         "steady_start_s": cal["steady_start_s"],
         "heading_window_s": cal["heading_window_s"],
         "footprint": footprint,
+        "terrain_footprint": terrain and {k: v for k, v in terrain.items() if k != "maps"},
         "poses_in": poses_in,
         "poses_subsampled": int(len(on_map)),
         "skipped": skipped,

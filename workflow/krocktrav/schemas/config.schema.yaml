@@ -100,8 +100,10 @@ properties:
         default: 1.2
         description: >
           (at most 100 m, larger than any map) spawns keep this far from the map edge: about the patch's reach from the pose
-          (sqrt(0.92^2 + 0.72^2) = 1.17 m), so that patches, which may not leave the map
-          (patches.max_outside_fraction), are on the map from an episode's start
+          (the flat footprint's sqrt(0.92^2 + 0.72^2) = 1.17 m), so that most patches, which
+          may not leave the map (patches.max_outside_fraction), are on the map from an
+          episode's start; the terrain footprint's corners reach farther (1.3 m), and the
+          patches that leave the map are dropped and counted (geometry.json skipped.patch_off_map)
       max_tilt_rad:
         type: number
         exclusiveMinimum: 0
@@ -142,6 +144,19 @@ properties:
     default: {}
     properties:
       window_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 2.0, description: "simulated seconds (shorter than an episode's walking time, checked)"}
+  footprint:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      the body's reach over the label's window on the training maps, rebuilt from the
+      logged joints (krocktrav.data.footprint): the patch covers this quantile of it
+      where it reaches farther than the flat-ground footprint (docs/patches.md)
+    properties:
+      quantile: {type: [number, "null"], minimum: 0.5, maximum: 1, default: 0.99, description: "share of the measured windows the patch covers (null: the flat-ground footprint only)"}
+      samples_per_map: {type: integer, minimum: 1, maximum: 100000, default: 150, description: "windows measured per training map (seeded)"}
+      every_s: {type: number, exclusiveMinimum: 0, maximum: 10, default: 0.1, description: "simulated seconds between the states measured in a window"}
+      seed: {type: integer, minimum: 0, default: 0}
   patches:
     type: object
     additionalProperties: false
