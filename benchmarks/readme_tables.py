@@ -49,6 +49,15 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def _calibration(r: dict) -> str:
+    """The method chosen on validation and its T and b (studies before it: a temperature)."""
+    method = r.get("calibration") or "temperature"
+    t, b = float(r.get("temperature") or 1.0), float(r.get("bias") or 0.0)
+    return {"none": "none", "temperature": f"temperature (T {t:.2f})"}.get(
+        method, f"{method} (T {t:.2f}, b {b:+.2f})"
+    )
+
+
 def models(results: Path) -> str:
     rows = _rows(results / "evaluation/models.csv")
     n = rows[0]["test_maps_in_mean"]
@@ -57,8 +66,8 @@ def models(results: Path) -> str:
         f"over {n} maps (`test_maps_in_mean`) with its 95% interval:",
         "",
         "| model (point) | lr, seed | validation AUC | mean test AUC [95%] | real_jacksboro AUC "
-        "| test ECE | parameters | train s |",
-        "|---|---|---|---|---|---|---|---|",
+        "| test ECE | calibration (on validation) | parameters | train s |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     trained = [r for r in rows if r["model_name"] != "ensemble"]
     for r in trained:
@@ -72,6 +81,7 @@ def models(results: Path) -> str:
             f"| {_f(r['test_auc_mean'])} "
             f"[{_f(r['test_auc_mean_lo'])}, {_f(r['test_auc_mean_hi'])}] "
             f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
+            f"| {_calibration(r)} "
             f"| {int(float(r['parameters'])):,} | {float(r['train_s']):.0f} |"
         )
     for r in rows:
@@ -87,6 +97,7 @@ def models(results: Path) -> str:
             f"| {_f(r['test_auc_mean'])} "
             f"[{_f(r['test_auc_mean_lo'])}, {_f(r['test_auc_mean_hi'])}] "
             f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
+            "| its members' "
             f"| {sum(int(float(t['parameters'])) for t in members):,} "
             f"| {sum(float(t['train_s']) for t in members):.0f} |"
         )

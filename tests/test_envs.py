@@ -34,6 +34,24 @@ def test_env_pins_equal_pyproject_pins():
         assert "python=3.11" in deps
 
 
+def test_versions_the_docs_name_are_the_pins():
+    """A package version quoted in README.md or docs/ ("<name> 1.2.3") is pyproject.toml's
+    pin of it, in the dependencies or an extra: the docs are not typed by hand."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    pinned = _pins(project["dependencies"])
+    for extra in project.get("optional-dependencies", {}).values():
+        pinned.update(_pins(extra))
+    named = re.compile(r"\b(" + "|".join(map(re.escape, pinned)) + r") (\d+\.\d+(?:\.\d+)?)\b")
+    found = 0
+    for doc in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for name, version in named.findall(doc.read_text().lower()):
+            found += 1
+            assert pinned[name].startswith(version), (
+                f"{doc.name}: {name} {version}, pinned {pinned[name]}"
+            )
+    assert found, "the docs name no pinned version (the check would test nothing)"
+
+
 RULE = re.compile(r"^(?:rule|localrule|checkpoint) (\w+):", re.M)
 CONDA = re.compile(r"^    conda:\n\s+\"([^\"]+)\"", re.M)
 

@@ -170,6 +170,31 @@ def test_temperature_scaling_fixes_overconfidence_and_keeps_ranking():
     assert temperature_scaling.fit_temperature(over, np.ones(5000)) == 1.0
 
 
+def test_calibration_method_is_chosen_on_held_out_validation_runs():
+    """choose() picks what the held-out log-loss asks for: nothing for calibrated logits, a
+    temperature for overconfident ones, Platt's shift for a model optimistic throughout;
+    the folds hold whole runs out, and the chosen method is then fitted on every run."""
+    rng = np.random.default_rng(1)
+    z = rng.normal(0, 2, 6000)
+    y = (rng.random(6000) < 1 / (1 + np.exp(-z))).astype(np.float32)
+    runs = np.repeat(np.arange(120), 50).astype(str)
+    right = temperature_scaling.choose(z, y, runs)
+    assert right["method"] == "none" and right["temperature"] == 1.0 and right["bias"] == 0.0
+    assert set(right["cv"]) == set(temperature_scaling.METHODS) and right["folds"] == 5
+    over = temperature_scaling.choose(3 * z, y, runs)
+    assert over["method"] == "temperature" and over["temperature"] == pytest.approx(3, rel=0.15)
+    optimistic = temperature_scaling.choose(2 * z + 1.5, y, runs)
+    assert optimistic["method"] == "platt", optimistic["cv"]
+    assert optimistic["temperature"] == pytest.approx(2, rel=0.15)
+    assert optimistic["bias"] == pytest.approx(-0.75, abs=0.15)
+    cv = optimistic["cv"]
+    assert cv["platt"]["log_loss"] < cv["temperature"]["log_loss"] < cv["none"]["log_loss"]
+    assert cv["platt"]["ece"] < cv["temperature"]["ece"]
+    # Too few runs to hold any out: the temperature alone, fitted on all.
+    few = temperature_scaling.choose(3 * z[:100], y[:100], np.zeros(100))
+    assert few["method"] == "temperature" and few["cv"] == {} and few["folds"] == 1
+
+
 def test_ece_of_perfect_and_constant_predictions():
     y = np.array([0, 1] * 500)
     assert temperature_scaling.ece(np.full(1000, 0.5), y) == pytest.approx(0.0)
@@ -235,9 +260,10 @@ def test_bootstrap_over_runs_is_wider_than_over_samples_when_runs_are_alike_insi
     from krocktrav.learn import evaluate, predictor
 
     logits = s - 0.5
-    m, reps, probs = evaluate.score(y, logits, 1.3, runs, 1000, 0.5)
+    calibrate = predictor.Predictor("x", {}, temperature=1.3, bias=-0.2).calibrated
+    m, reps, probs = evaluate.score(y, logits, calibrate, runs, 1000, 0.5)
     assert (m["auc_lo"], m["auc_hi"]) == metrics.bootstrap_interval(y, probs, runs, seed=0)
-    np.testing.assert_array_equal(probs, predictor.sigmoid(logits / 1.3))
+    np.testing.assert_array_equal(probs, predictor.sigmoid(logits / 1.3 - 0.2))
     assert len(reps["auc"]) == 1000 and m["auc_lo"] < m["auc"] < m["auc_hi"]
 
 
@@ -274,7 +300,9 @@ def test_model_file_round_trip_through_the_predictor(tmp_path, name):
     result, model = train.train_model(hp, 1, "cpu", tr, va, geo, tmp_path / "m/model.pt")
     again = predictor.load(tmp_path / "m/model.pt")
     assert again.name == name and again.geometry == geo
-    assert again.temperature == pytest.approx(result["temperature"]) != 1.0
+    assert again.temperature == pytest.approx(result["temperature"])
+    assert again.bias == pytest.approx(result["bias"])
+    assert again.calibration["method"] == result["method"] in temperature_scaling.METHODS
     p = again.predict(x[200:])
     np.testing.assert_allclose(p, model.predict(x[200:]))
     assert metrics.auc(y[200:], p) == pytest.approx(result["val_auc"])

@@ -31,15 +31,16 @@ ENSEMBLE = "ensemble"
 def score(
     labels: np.ndarray,
     logits: np.ndarray,
-    temperature: float,
+    calibrate,
     runs: np.ndarray,
     n_boot: int,
     threshold: float,
 ) -> tuple[dict, dict, np.ndarray]:
-    """Metrics of one model on one map (calibrated probabilities), 95% intervals over runs,
-    ECE before and after calibration; and the bootstrap replicates of AUC and AP."""
+    """Metrics of one model on one map (calibrated probabilities: `calibrate(logits)`), 95%
+    intervals over runs, ECE before and after calibration; and the bootstrap replicates of
+    AUC and AP."""
     raw = predictor.sigmoid(logits)
-    probs = predictor.sigmoid(logits / temperature)
+    probs = calibrate(logits)
     m = metrics.summary(labels, probs, threshold)
     reps = {}
     for key, stat in (
@@ -51,7 +52,6 @@ def score(
     m["ece_before"] = temperature_scaling.ece(raw, labels)
     m["ece"] = temperature_scaling.ece(probs, labels)
     m["ece_floor"] = temperature_scaling.ece_floor(probs)
-    m["temperature"] = float(temperature)
     m["runs"] = int(len(np.unique(runs)))
     return m, reps, probs
 
@@ -67,7 +67,7 @@ def ensemble(
     probs = member_probs.mean(axis=0)
     spread = member_probs.std(axis=0)
     p = np.clip(probs, 1e-7, 1 - 1e-7)
-    m, reps, _ = score(labels, np.log(p / (1 - p)), 1.0, runs, n_boot, threshold)
+    m, reps, _ = score(labels, np.log(p / (1 - p)), predictor.sigmoid, runs, n_boot, threshold)
     wrong = (probs > threshold) != np.asarray(labels).astype(bool)
     m["members"] = int(len(member_probs))
     m["spread_mean"] = float(spread.mean()) if len(spread) else float("nan")
@@ -118,8 +118,10 @@ def run(
         model = predictor.load(f, device)
         model.check_geometry(geometry, patch_dir)
         logits = model.logits(x)
-        m, reps, probs = score(labels, logits, model.temperature, runs, n_boot, threshold)
+        m, reps, probs = score(labels, logits, model.calibrated, runs, n_boot, threshold)
         m |= {"model": model.name, "selected": name == chosen["point"]}
+        m |= {"temperature": model.temperature, "bias": model.bias}
+        m["calibration"] = model.calibration.get("method", "temperature")
         per_model[name] = m
         log.info(
             "%s %s on %s: AUC %.4f [%.4f, %.4f], AP %.4f, ECE %.4f -> %.4f",

@@ -67,13 +67,12 @@ def reliability(labels: np.ndarray, raw: np.ndarray, calibrated: np.ndarray, bin
 
 
 def training_figures(
-    history: list[dict], labels: np.ndarray, logits: np.ndarray, temperature: float, kept: int
+    history: list[dict], labels: np.ndarray, logits: np.ndarray, calibrated: np.ndarray, kept: int
 ) -> dict:
-    """name -> figure, from the kept model's validation logits. A run with no epochs (the
-    forest baseline) has no curves."""
+    """name -> figure, from the kept model's validation logits and their calibrated
+    probabilities. A run with no epochs (the forest baseline) has no curves."""
     from krocktrav.learn.predictor import sigmoid
 
-    calibrated = sigmoid(logits / temperature)
     out = {
         "confusion_matrix": confusion(labels, calibrated),
         "reliability": reliability(labels, sigmoid(logits), calibrated),

@@ -2,8 +2,9 @@
 
 The model file (`models/selected/model.pt`, or any point's `model.pt`) holds the model's
 name, its weights (a network's state_dict, or the baseline's forest as skops bytes), its
-hyperparameters, the patch geometry it was trained on and its probability calibration (a
-temperature fitted on validation). Evaluation, traversability maps, explanations and
+hyperparameters, the patch geometry it was trained on and its probability calibration
+(p = sigmoid(logit / temperature + bias), the method chosen and fitted on validation:
+learn.temperature_scaling). Evaluation, traversability maps, explanations and
 planning load it with `load` and never branch on the model's name.
 """
 
@@ -33,6 +34,7 @@ class Predictor:
     forest: object = None  # scikit-learn forest for the baseline
     calibration: dict = field(default_factory=dict)
     device: str = "cpu"
+    bias: float = 0.0  # the calibration's shift (Platt scaling; 0 for a temperature)
 
     @property
     def backend(self) -> str:
@@ -46,9 +48,13 @@ class Predictor:
             return baseline.logits(self.forest, self.hyperparameters, patches)
         return torch_logits(self.net, patches, batch, self.device)
 
+    def calibrated(self, logits: np.ndarray) -> np.ndarray:
+        """The calibrated probabilities of these logits (float32)."""
+        return sigmoid(np.asarray(logits, np.float64) / self.temperature + self.bias)
+
     def predict(self, patches: np.ndarray, batch: int = 1024) -> np.ndarray:
         """Calibrated traversability probabilities of (n, p, p) patches."""
-        return sigmoid(self.logits(patches, batch) / self.temperature)
+        return self.calibrated(self.logits(patches, batch))
 
     def check_geometry(self, geometry: dict, source: str) -> None:
         """Refuse patches cut with another geometry than the model's (naming `source`)."""
@@ -91,6 +97,7 @@ def model_file(
     calibration: dict,
     net=None,
     forest=None,
+    bias: float = 0.0,
 ) -> dict:
     """The model file's content (torch.save it): loads with `weights_only=True`."""
     import torch
@@ -104,6 +111,7 @@ def model_file(
         "hyperparameters": hyperparameters,
         "geometry": geometry,
         "temperature": float(temperature),
+        "bias": float(bias),
         "calibration": calibration,
     }
     if forest is not None:
@@ -180,4 +188,5 @@ def load(path: str | Path, device: str = "auto") -> Predictor:
         forest=forest,
         calibration=dict(ckpt.get("calibration", {})),
         device=dev,
+        bias=float(ckpt.get("bias", 0.0)),
     )

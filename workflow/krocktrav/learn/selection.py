@@ -148,7 +148,9 @@ def point_row(p: dict) -> dict:
         "val_accuracy": p.get("val_accuracy"),
         "val_ece_before": p.get("val_ece_before"),
         "val_ece_after": p.get("val_ece_after"),
+        "calibration": p.get("method"),
         "temperature": p.get("temperature"),
+        "bias": p.get("bias"),
         "parameters": p.get("parameters"),
         "train_s": p.get("train_s"),
     }

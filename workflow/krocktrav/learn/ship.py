@@ -94,7 +94,7 @@ def build_card(results: str | Path, point: str) -> dict:
         "over the advancement window from a pose, given the heightmap patch around it",
         "patch_geometry": pred.geometry,
         "resolution_m": pred.geometry["resolution_m"],
-        "calibration": {"temperature": pred.temperature, **pred.calibration},
+        "calibration": {"temperature": pred.temperature, "bias": pred.bias, **pred.calibration},
         "training": {
             "maps": [str(m) for m in train_maps],
             "train_samples": metrics.get("train_samples"),
@@ -164,7 +164,8 @@ def card_markdown(card: dict) -> str:
         f"- Label: traversable when Krock advances more than "
         f"{g.get('threshold_m', float('nan')):.3f} m in {g.get('window_s', float('nan')):g} s "
         "from the pose without a fall (threshold: the study's flat-ground calibration).",
-        f"- Calibration: temperature {c['temperature']:.3f} fitted on validation "
+        f"- Calibration: {c.get('method', 'temperature')}, P = sigmoid(logit / "
+        f"{c['temperature']:.3f} + {c.get('bias', 0.0):.3f}), chosen and fitted on validation "
         f"(ECE {c.get('val_ece_before', float('nan')):.3f} -> "
         f"{c.get('val_ece_after', float('nan')):.3f}).",
         f"- Training maps ({len(card['training']['maps'])}): "

@@ -1,9 +1,12 @@
-"""Probability calibration: temperature scaling fitted on validation, and how to measure it.
+"""Probability calibration fitted on validation, the method chosen there, and its measures.
 
 A network trained with cross-entropy and early-stopped on AUC ranks well but is often
-over- or under-confident. One temperature T (p = sigmoid(logit / T)), fitted by maximum
-likelihood on the validation set, fixes the confidence without changing the ranking: AUC,
-average precision and every ROC/PR curve stay the same, only probabilities move.
+over- or under-confident. Every method here maps the logit z to p = sigmoid(z / T + b),
+fitted by maximum likelihood on the validation set: `none` (T 1, b 0), `temperature` (T
+only) and `platt` (T and b: also a shift, for a model optimistic or pessimistic
+throughout). All are increasing in z, so AUC, average precision and every ROC/PR curve
+stay the same; only probabilities move. `choose` picks the method by its log-loss on
+validation runs it was not fitted on (grouped K-fold), then fits it on all of them.
 """
 
 from __future__ import annotations
@@ -31,6 +34,78 @@ def fit_temperature(logits: np.ndarray, labels: np.ndarray) -> float:
         lambda log_t: _nll(z, y, float(np.exp(log_t))), bounds=(-4.0, 4.0), method="bounded"
     )
     return float(np.exp(res.x))
+
+
+def _nll_affine(z: np.ndarray, y: np.ndarray, scale: float, bias: float) -> float:
+    u = z * scale + bias
+    return float(np.mean(np.logaddexp(0.0, u) - y * u))
+
+
+def fit_platt(logits: np.ndarray, labels: np.ndarray) -> tuple[float, float]:
+    """(T, b) minimising validation log-loss of sigmoid(z / T + b); (1, 0) when there is
+    nothing to fit. 1 / T is bounded to [1e-3, 1e3] (separable validation sets)."""
+    from scipy.optimize import minimize
+
+    z = np.asarray(logits, np.float64)
+    y = np.asarray(labels, np.float64)
+    if len(z) == 0 or y.min() == y.max():
+        return 1.0, 0.0
+    res = minimize(
+        lambda v: _nll_affine(z, y, v[0], v[1]),
+        x0=np.array([1.0, 0.0]),
+        method="L-BFGS-B",
+        bounds=[(1e-3, 1e3), (-50.0, 50.0)],
+    )
+    return float(1.0 / res.x[0]), float(res.x[1])
+
+
+METHODS = ("none", "temperature", "platt")  # in order of parameters: ties go to the first
+
+
+def fit(method: str, logits: np.ndarray, labels: np.ndarray) -> tuple[float, float]:
+    """(T, b) of `method` fitted on these logits and labels."""
+    if method == "none":
+        return 1.0, 0.0
+    if method == "temperature":
+        return fit_temperature(logits, labels), 0.0
+    if method == "platt":
+        return fit_platt(logits, labels)
+    raise ValueError(f"calibration method {method!r}: expected one of {METHODS}")
+
+
+def choose(
+    logits: np.ndarray, labels: np.ndarray, groups: np.ndarray, folds: int = 5, seed: int = 0
+) -> dict:
+    """The method with the lowest log-loss on held-out validation runs, fitted on them all.
+
+    `groups` are the samples' run ids: the folds hold whole runs out (a run's samples are
+    correlated). Returns method, temperature, bias and per method its held-out log-loss
+    and ECE (`cv`); a method must beat a simpler one by 0.1% of log-loss to be chosen."""
+    z = np.asarray(logits, np.float64)
+    y = np.asarray(labels, np.float64)
+    g = np.asarray(groups)
+    uniq = np.unique(g)
+    k = min(folds, len(uniq))
+    cv: dict = {}
+    if k >= 2 and y.min() != y.max():
+        fold_of = np.empty(len(uniq), np.int64)  # runs dealt to folds in a seeded order
+        fold_of[np.random.default_rng(seed).permutation(len(uniq))] = np.arange(len(uniq)) % k
+        fold = fold_of[np.searchsorted(uniq, g)]
+        for m in METHODS:
+            held = np.empty_like(z)
+            for f in range(k):
+                t, b = fit(m, z[fold != f], y[fold != f])
+                held[fold == f] = z[fold == f] / t + b
+            p = 1.0 / (1.0 + np.exp(-held))
+            cv[m] = {"log_loss": _nll_affine(held, y, 1.0, 0.0), "ece": ece(p, y)}
+    best = METHODS[1]  # too few runs to compare: the temperature, as before
+    if cv:
+        best = METHODS[0]
+        for m in METHODS[1:]:
+            if cv[m]["log_loss"] < cv[best]["log_loss"] * (1 - 1e-3):
+                best = m
+    t, b = fit(best, z, y)
+    return {"method": best, "temperature": t, "bias": b, "cv": cv, "folds": k}
 
 
 def reliability(probs: np.ndarray, labels: np.ndarray, bins: int = BINS) -> dict:

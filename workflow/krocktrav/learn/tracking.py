@@ -308,12 +308,12 @@ class TrainingRun:
         step = int(result["epoch"])
         keys = ("val_auc", "val_accuracy", "val_precision", "val_recall", "val_f1")
         best = {f"best_{k}": result[k] for k in keys if k in result}
-        cal = {k: result[k] for k in ("temperature", "val_ece_before", "val_ece_after")}
+        cal = {k: result[k] for k in ("temperature", "bias", "val_ece_before", "val_ece_after")}
         runs = {"best_epoch": result["epoch"], "epochs_run": result["epochs_run"]}
         mlflow.log_metrics(finite(best | cal | runs), step=step)
         logits = model.logits(val_set.patches())
         for name, fig in figures.training_figures(
-            self.history, val_set.labels, logits, model.temperature, step
+            self.history, val_set.labels, logits, model.calibrated(logits), step
         ).items():
             mlflow.log_figure(fig, f"figures/{name}.png")
             figures.close(fig)
@@ -328,7 +328,7 @@ def log_model(model, example: np.ndarray, name: str = "model", step: int = 0) ->
     import mlflow
     from mlflow.models import infer_signature
 
-    params = {"temperature": model.temperature, "model": model.name}
+    params = {"temperature": model.temperature, "bias": model.bias, "model": model.name}
     if model.forest is not None:
         from krocktrav.learn import baseline
 
@@ -364,7 +364,7 @@ def log_model(model, example: np.ndarray, name: str = "model", step: int = 0) ->
             step=step,
             tags={
                 "krocktrav.input": "(n, 1, p, p) heights relative to the pose; logits out: "
-                "P(traversable) = sigmoid(logit / temperature)"
+                "P(traversable) = sigmoid(logit / temperature + bias)"
             },
         )
     return info.model_id

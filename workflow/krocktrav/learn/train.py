@@ -195,16 +195,23 @@ def train_model(
             hp, x_train, train_set.labels, x_val, val_set.labels, dev, on_epoch
         )
         kw, params = {"net": obj}, models.parameters(obj)
-    temperature = temperature_scaling.fit_temperature(val_logits, val_set.labels)
+    # The calibration method (none, temperature, Platt) chosen on held-out validation runs.
+    chosen = temperature_scaling.choose(
+        val_logits, val_set.labels, metrics.run_ids(val_set.samples)
+    )
+    temperature, bias = chosen["temperature"], chosen["bias"]
     cal = {
-        "method": "temperature",
+        "method": chosen["method"],
         "fitted_on": "validation",
+        "bias": bias,
+        "cv_folds": chosen["folds"],
+        "cv": chosen["cv"],
         "val_ece_before": temperature_scaling.ece(predictor.sigmoid(val_logits), val_set.labels),
         "val_ece_after": temperature_scaling.ece(
-            predictor.sigmoid(val_logits / temperature), val_set.labels
+            predictor.sigmoid(val_logits / temperature + bias), val_set.labels
         ),
     }
-    content = predictor.model_file(hp["model"], hp, geometry, temperature, cal, **kw)
+    content = predictor.model_file(hp["model"], hp, geometry, temperature, cal, bias=bias, **kw)
     with atomic_path(out_model) as tmp:
         torch.save(content, tmp)
     result = {
@@ -219,10 +226,13 @@ def train_model(
         "device": dev,
     }
     log.info(
-        "best epoch %d: val AUC %.4f; temperature %.3f, val ECE %.4f -> %.4f",
+        "best epoch %d: val AUC %.4f; calibration %s (temperature %.3f, bias %.3f), "
+        "val ECE %.4f -> %.4f",
         best["epoch"] + 1,
         best["val_auc"],
+        cal["method"],
         temperature,
+        bias,
         cal["val_ece_before"],
         cal["val_ece_after"],
     )

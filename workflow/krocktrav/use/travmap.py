@@ -280,6 +280,7 @@ def run(
             "sha256": sha256(model_path),
             "name": pred.name,
             "temperature": pred.temperature,
+            "bias": pred.bias,
             "run_id": run_info.get("run_id"),
             "geometry": pred.geometry,
         },

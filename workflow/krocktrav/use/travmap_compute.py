@@ -299,7 +299,7 @@ def compute(
             # No-data is checked on the canvas, once per canvas pixel (_one_pass_heading).
             ok = known(hm, x, y, yaw, geo, nodata=False).reshape(x.shape)
             logits = _one_pass_heading(net, heights, hm, geo, yaw, i, j, ok, anchor)
-            prob[k] = 1.0 / (1.0 + np.exp(-logits / predictor.temperature))
+            prob[k] = predictor.calibrated(logits)
         offset = step * geo.resolution_m / math.sqrt(2)
     else:
         X, Y = np.meshgrid(gx, gy)

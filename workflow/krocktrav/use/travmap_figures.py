@@ -24,9 +24,8 @@ def _save(fig, path: Path, dpi: int = 110) -> None:
 def _cmap():
     import matplotlib
 
-    cmap = matplotlib.colormaps[CMAP].copy()
-    cmap.set_bad(UNKNOWN)
-    return cmap
+    # with_extremes: a copy (set_bad on a copy is deprecated from matplotlib 3.11).
+    return matplotlib.colormaps[CMAP].with_extremes(bad=UNKNOWN)
 
 
 def _extents(hm: Heightmap, tm) -> tuple[tuple, tuple]:
