@@ -35,15 +35,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from readme_tables import put_file  # noqa: E402
 
 PAPER_MS_PER_M2 = 350.0  # Chavez-Garcia et al. 2018: ~3,200 patches per m^2 in ~350 ms
-# The full study's patch geometry (Krock's measured footprint + calibrated reach at 2 cm:
-# results/calibration.json of the default config, 2026-12-15).
+# The full study's patch geometry (Krock's footprint on the training maps' terrain and the
+# calibrated reach at 2 cm: results/dataset/geometry.json of the default config at 84a81f3).
 GEOMETRY = {
-    "pixels": 75,
+    "pixels": 85,
     "resolution_m": 0.02,
-    "behind_m": 0.52,
-    "ahead_m": 0.96,
-    "pose_row": 37,
-    "pose_col": 26,
+    "behind_m": 0.66,
+    "ahead_m": 1.02,
+    "pose_row": 42,
+    "pose_col": 33,
 }
 
 

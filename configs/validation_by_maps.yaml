@@ -8,7 +8,7 @@
 # over first and ask for the evaluation and the card only:
 #   mkdir -p results/validation_by_maps
 #   cp -a results/terrain results/sim results/poses results/advancement results/patches \
-#     results/calibration.json results/validation_by_maps/
+#     results/calibration.json results/footprint.json results/validation_by_maps/
 #   .venv/bin/snakemake results/validation_by_maps/evaluation/models.csv \
 #     results/validation_by_maps/dataset/card.json --cores all \
 #     --configfile configs/validation_by_maps.yaml
