@@ -15,7 +15,7 @@ largest reach behind (-min u), ahead (max u) and sideways (max |v|) over the win
         [--maps 'eval_*' 'real_*'] [--samples-per-map 300] [--every-s 0.1] \
         [--doc docs/patches.md]
 
-Without --maps: every map with results/sim/<map>/seed*.mcap and results/patches/<map>/.
+Without --maps: every map with results/poses/<map>/seed*.parquet and results/patches/<map>/.
 """
 
 from __future__ import annotations
@@ -34,9 +34,8 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "workflow"))
 
-from krocktrav.data.footprint import REACH, measure  # noqa: E402
+from krocktrav.data.footprint import REACH, measure_sample  # noqa: E402
 from krocktrav.data.patches import geometry  # noqa: E402
-from krocktrav.data.poses import read_mcap  # noqa: E402
 from krocktrav.sim.robot import DEFAULT_URDF  # noqa: E402
 
 TABLE = "footprint_terrain"
@@ -45,29 +44,25 @@ TABLE = "footprint_terrain"
 def _maps(results: Path) -> list[str]:
     return sorted(
         d.name
-        for d in (results / "sim").iterdir()
-        if any(d.glob("seed*.mcap")) and (results / "patches" / d.name / "samples.parquet").exists()
+        for d in (results / "poses").iterdir()
+        if any(d.glob("seed*.parquet"))
+        and (results / "patches" / d.name / "samples.parquet").exists()
     )
 
 
 def measure_map(
     results: Path, name: str, n: int, rng_seed: int, every_s: float
 ) -> tuple[pd.DataFrame, dict]:
-    """A seeded subset of `n` of the map's samples, measured; and its geometry.json."""
+    """A seeded subset of `n` of the map's patch samples, measured in their runs' pose
+    tables (results/poses/); and the map's geometry.json."""
     geo = json.loads((results / "patches" / name / "geometry.json").read_text())
     samples = pd.read_parquet(results / "patches" / name / "samples.parquet")
-    rng = np.random.default_rng(rng_seed)
-    pick = np.sort(rng.choice(len(samples), min(n, len(samples)), replace=False))
-    samples = samples.iloc[pick].reset_index(drop=True)
-    parts = []
-    for seed, s in samples.groupby("seed", sort=True):
-        log, meta = read_mcap(results / "sim" / name / f"seed{seed}.mcap")
-        names = meta["robot"]["joint_names"]
-        urdf = meta["robot"].get("urdf", DEFAULT_URDF)
-        if not Path(urdf).is_absolute() and (ROOT / urdf).exists():
-            urdf = ROOT / urdf
-        parts.append(measure(log, names, s.reset_index(drop=True), geo["window_s"], every_s, urdf))
-    return pd.concat(parts, ignore_index=True), geo
+    tables = [
+        (results / "poses" / name / f"seed{seed}.parquet", s.reset_index(drop=True))
+        for seed, s in samples.groupby("seed", sort=True)
+    ]
+    m = measure_sample(tables, n, rng_seed, geo["window_s"], every_s, DEFAULT_URDF)
+    return m, geo
 
 
 def summary(m: pd.DataFrame, geo: dict) -> dict:
@@ -181,7 +176,9 @@ def main() -> None:
         else found
     )
     if not names:
-        raise SystemExit(f"{a.results}: no map has both sim/<map>/seed*.mcap and patches/<map>/")
+        raise SystemExit(
+            f"{a.results}: no map has both poses/<map>/seed*.parquet and patches/<map>/"
+        )
     start = time.perf_counter()
     rows, frames, geo = {}, [], None
     for name in names:

@@ -209,18 +209,16 @@ def _pairs(poses: list[str], advancement: list[str]) -> dict[str, list[tuple[str
     return out
 
 
-def measure_map(
-    files: list[tuple[str, str]],
+def measure_sample(
+    tables: list[tuple[str | Path, pd.DataFrame]],
     n: int,
     seed: int,
     window_s: float,
     every_s: float,
     urdf: str | Path,
 ) -> pd.DataFrame:
-    """A seeded sample of `n` of one map's labelled windows (its advancement tables), each
-    measured over its window in its own run's pose table."""
-    cols = ["map", "seed", "episode", "t", "x", "y", "heading", "failure"]
-    tables = [(p, read_parquet(a, columns=cols)) for p, a in files]
+    """A seeded sample of `n` of the windows in `tables` (each a run's pose table and
+    windows of that run: episode, t, x, y, heading), each measured over its window."""
     sizes = [len(t) for _, t in tables]
     total = sum(sizes)
     if total == 0:
@@ -234,8 +232,23 @@ def measure_map(
             continue
         log = read_parquet(p)
         samples = t.iloc[rows].reset_index(drop=True)
-        parts.append(measure(log, joint_names(log, p), samples, window_s, every_s, urdf))
+        parts.append(measure(log, joint_names(log, str(p)), samples, window_s, every_s, urdf))
     return pd.concat(parts, ignore_index=True)
+
+
+def measure_map(
+    files: list[tuple[str, str]],
+    n: int,
+    seed: int,
+    window_s: float,
+    every_s: float,
+    urdf: str | Path,
+) -> pd.DataFrame:
+    """A seeded sample of `n` of one map's labelled windows (its advancement tables), each
+    measured over its window in its own run's pose table."""
+    cols = ["map", "seed", "episode", "t", "x", "y", "heading", "failure"]
+    tables = [(p, read_parquet(a, columns=cols)) for p, a in files]
+    return measure_sample(tables, n, seed, window_s, every_s, urdf)
 
 
 def reaches(m: pd.DataFrame, quantile: float) -> dict:

@@ -227,11 +227,10 @@ def run(
 ) -> dict:
     """Cut and label the patches of one map; returns what geometry.json holds.
 
-    `terrain_footprint` (footprint.json, data.footprint) widens the patch to the body's
-    reach measured on the training maps (patches.geometry).
-
     `drops_jsons` (the .drops.json beside each advancement table) give the map's episode
-    count by end reason (flips) and its cleaning counts, for the dataset card."""
+    count by end reason (flips) and its cleaning counts, for the dataset card;
+    `terrain_footprint` (footprint.json, data.footprint) the body's reach on the training
+    maps, which widens the patch (data.patch_geometry.geometry)."""
     from krocktrav.data.calibration_file import load_calibration
     from krocktrav.files import read_json
 

@@ -50,7 +50,7 @@ class Predictor:
 
     def calibrated(self, logits: np.ndarray) -> np.ndarray:
         """The calibrated probabilities of these logits (float32)."""
-        return sigmoid(np.asarray(logits, np.float64) / self.temperature + self.bias)
+        return calibrate(logits, self.temperature, self.bias)
 
     def predict(self, patches: np.ndarray, batch: int = 1024) -> np.ndarray:
         """Calibrated traversability probabilities of (n, p, p) patches."""
@@ -69,6 +69,12 @@ class Predictor:
 
 def sigmoid(z: np.ndarray) -> np.ndarray:
     return (1.0 / (1.0 + np.exp(-np.asarray(z, np.float64)))).astype(np.float32)
+
+
+def calibrate(logits: np.ndarray, temperature: float = 1.0, bias: float = 0.0) -> np.ndarray:
+    """sigmoid(logit / temperature + bias): every calibration method's probability
+    (learn.temperature_scaling), float32."""
+    return sigmoid(np.asarray(logits, np.float64) / temperature + bias)
 
 
 def torch_logits(net, patches: np.ndarray, batch: int = 1024, device: str = "cpu") -> np.ndarray:

@@ -13,11 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from krocktrav.learn.predictor import calibrate
+
 BINS = 15  # equal-width confidence bins of the reliability diagram and the ECE
 
 
-def _nll(logits: np.ndarray, labels: np.ndarray, t: float) -> float:
-    z = logits / t
+def _nll(logits: np.ndarray, labels: np.ndarray, t: float = 1.0, bias: float = 0.0) -> float:
+    """Mean log-loss of sigmoid(logit / t + bias)."""
+    z = logits / t + bias
     # log(1 + exp(-|z|)) + max(z, 0) - y z: stable binary cross-entropy.
     return float(np.mean(np.logaddexp(0.0, z) - labels * z))
 
@@ -36,11 +39,6 @@ def fit_temperature(logits: np.ndarray, labels: np.ndarray) -> float:
     return float(np.exp(res.x))
 
 
-def _nll_affine(z: np.ndarray, y: np.ndarray, scale: float, bias: float) -> float:
-    u = z * scale + bias
-    return float(np.mean(np.logaddexp(0.0, u) - y * u))
-
-
 def fit_platt(logits: np.ndarray, labels: np.ndarray) -> tuple[float, float]:
     """(T, b) minimising validation log-loss of sigmoid(z / T + b); (1, 0) when there is
     nothing to fit. 1 / T is bounded to [1e-3, 1e3] (separable validation sets)."""
@@ -51,7 +49,7 @@ def fit_platt(logits: np.ndarray, labels: np.ndarray) -> tuple[float, float]:
     if len(z) == 0 or y.min() == y.max():
         return 1.0, 0.0
     res = minimize(
-        lambda v: _nll_affine(z, y, v[0], v[1]),
+        lambda v: _nll(z, y, 1.0 / v[0], v[1]),
         x0=np.array([1.0, 0.0]),
         method="L-BFGS-B",
         bounds=[(1e-3, 1e3), (-50.0, 50.0)],
@@ -92,12 +90,11 @@ def choose(
         fold_of[np.random.default_rng(seed).permutation(len(uniq))] = np.arange(len(uniq)) % k
         fold = fold_of[np.searchsorted(uniq, g)]
         for m in METHODS:
-            held = np.empty_like(z)
+            held = np.empty_like(z)  # each fold's logits calibrated by the other folds' fit
             for f in range(k):
                 t, b = fit(m, z[fold != f], y[fold != f])
                 held[fold == f] = z[fold == f] / t + b
-            p = 1.0 / (1.0 + np.exp(-held))
-            cv[m] = {"log_loss": _nll_affine(held, y, 1.0, 0.0), "ece": ece(p, y)}
+            cv[m] = {"log_loss": _nll(held, y), "ece": ece(calibrate(held), y)}
     best = METHODS[1]  # too few runs to compare: the temperature, as before
     if cv:
         best = METHODS[0]

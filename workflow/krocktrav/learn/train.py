@@ -203,12 +203,11 @@ def train_model(
     cal = {
         "method": chosen["method"],
         "fitted_on": "validation",
-        "bias": bias,
         "cv_folds": chosen["folds"],
         "cv": chosen["cv"],
         "val_ece_before": temperature_scaling.ece(predictor.sigmoid(val_logits), val_set.labels),
         "val_ece_after": temperature_scaling.ece(
-            predictor.sigmoid(val_logits / temperature + bias), val_set.labels
+            predictor.calibrate(val_logits, temperature, bias), val_set.labels
         ),
     }
     content = predictor.model_file(hp["model"], hp, geometry, temperature, cal, bias=bias, **kw)
@@ -218,6 +217,7 @@ def train_model(
         **best,
         "hyperparameters": hp,
         "temperature": temperature,
+        "bias": bias,
         **cal,
         "parameters": params,
         "train_samples": len(train_set),
