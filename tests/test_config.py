@@ -43,6 +43,13 @@ broken = small_config_with  # the small config with one key changed
         ("train.sweep", [{"model": ["microresnt"], "seed": [0]}], "key 'train.sweep.0.model.0'"),
         ("patches.threshold_fraction", 1.5, "key 'patches.threshold_fraction'"),
         ("dataset.validation_by", "luck", "key 'dataset.validation_by'"),
+        ("second_round.spawn", "clever", "key 'second_round.spawn'"),
+        (
+            "second_round",
+            {"seeds": [1, 7], "spawn": "random"},
+            "key 'second_round.seeds': [1] are first-round seeds too",
+        ),
+        ("second_round", {"seeds": [7]}, "key 'second_round.model': spawn 'uncertain' needs"),
     ],
 )
 def test_broken_config_names_the_key(path, value, expected):

@@ -280,6 +280,51 @@ def test_more_calibration_seeds_rerun_calibration_not_the_campaign(rerun_copy):
     assert {"patches", "dataset", "train"} <= set(planned), planned
 
 
+def test_a_second_round_simulates_only_the_training_maps_new_seed(rerun_copy):
+    """second_round.seeds adds a seed to the training maps only: their simulations, their
+    patches and training, no test map's simulation or patches; the patch geometry (rule
+    footprint) stays the first round's. Drawn where a model is uncertain: one acquisition
+    map per training map by that model first."""
+    planned = _dry_run_with(rerun_copy, {"second_round": {"seeds": [5], "spawn": "random"}})
+    assert planned["simulate"] == 2 and planned["patches"] == 2, planned  # bumps, steps
+    assert {"dataset", "train", "evaluate"} <= set(planned), planned
+    assert not {"footprint", "calibrate", "acquisition"} & set(planned), planned
+    model = "results/small/models/p0/model.pt"
+    planned = _dry_run_with(
+        rerun_copy, {"second_round": {"seeds": [5], "spawn": "uncertain", "model": model}}
+    )
+    assert planned["acquisition"] == 2 and planned["simulate"] == 2, planned
+    assert "footprint" not in planned, planned
+
+
+def test_a_second_round_draws_its_spawns_where_the_first_model_is_uncertain(rerun_copy):
+    """The real jobs: the first round's model maps a training map, and the new seed's
+    episodes start where those maps are least sure."""
+    from mcap.reader import make_reader
+
+    from krocktrav.sim import second_round
+    from krocktrav.use import oriented_maps
+
+    model = "results/small/models/p0/model.pt"
+    cfg = yaml.safe_load((rerun_copy / SMALL).read_text())
+    cfg["second_round"] = {"seeds": [5], "model": model, "top_fraction": 0.1}
+    (rerun_copy / "second.yaml").write_text(yaml.safe_dump(cfg))
+    target = "results/small/sim/small_bumps/seed5.mcap"
+    res = snakemake(rerun_copy, target, "--cores", "2", "--configfile", "second.yaml")
+    assert res.returncode == 0, res.stderr[-3000:]
+    with open(rerun_copy / target, "rb") as f:
+        meta = {m.name: json.loads(m.metadata["json"]) for m in make_reader(f).iter_metadata()}
+    maps = oriented_maps.load_dir(rerun_copy / "results/small/second_round/small_bumps")
+    assert maps.info["model"]["file"] == model
+    job = meta["job"]
+    assert job["spawn"] == "uncertain" and job["second_round"]["model"]["file"] == model
+    starts = np.array([[e["x"], e["y"], e["yaw"]] for e in meta["episodes"]])
+    score = second_round.path_uncertainty(maps, job["second_round"]["ahead_m"])
+    r, c = maps.cell(starts[:, 0], starts[:, 1])
+    at = score[maps.heading_index(starts[:, 2]), r, c]
+    assert np.nanmin(at) >= np.nanquantile(score, 0.85), (at, np.nanquantile(score, 0.9))
+
+
 def test_window_change_plans_advancement_and_downstream(rerun_copy):
     planned = _dry_run_with(rerun_copy, {"advancement": {"window_s": 1.0}})
     assert {"advancement", "calibrate", "patches", "dataset", "train"} <= set(planned), planned

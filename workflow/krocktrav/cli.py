@@ -62,6 +62,11 @@ def parser() -> argparse.ArgumentParser:
         default=None,
         help="the map's spawn strategy (its spec's spawn field; default simulation.spawn)",
     )
+    s.add_argument(
+        "--acquisition",
+        help="a second round's job (second_round): a first-round model's traversability-map "
+        "folder of this map; spawns go where it is uncertain",
+    )
 
     s = cmd("poses", commands.poses, "convert one simulation MCAP to a pose table (Parquet)")
     s.add_argument("--mcap", required=True)

@@ -36,7 +36,7 @@ def simulate(a):
     from krocktrav.sim import simulate
 
     cfg = config.load(a.config)
-    simulate.run_job(cfg, a.map, a.heightmap, a.seed, a.out, a.spawn)
+    simulate.run_job(cfg, a.map, a.heightmap, a.seed, a.out, a.spawn, a.acquisition)
 
 
 def poses(a):

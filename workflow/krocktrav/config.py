@@ -205,6 +205,17 @@ def _cross_checks(config: dict, root: Path) -> list[str]:
         for key in ("seeds", "calibration_seeds", "test_seeds"):
             if sim[key] is not None and len(set(sim[key])) != len(sim[key]):
                 out.append(f"key 'simulation.{key}': {sim[key]} repeats a seed")
+    second = config.get("second_round")
+    if sim and second and (both := sorted(set(second["seeds"]) & set(sim["seeds"]))):
+        out.append(
+            f"key 'second_round.seeds': {both} are first-round seeds too "
+            f"(simulation.seeds {sim['seeds']}); a second round needs seeds of its own"
+        )
+    if second and second["seeds"] and second["spawn"] == "uncertain" and not second["model"]:
+        out.append(
+            "key 'second_round.model': spawn 'uncertain' needs the first round's model "
+            "file (a model.pt of a study without these seeds)"
+        )
     if sim and adv:
         walk = sim["episode_s"] - sim["settle_s"]
         if not adv["window_s"] < walk:

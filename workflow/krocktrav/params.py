@@ -8,15 +8,19 @@ from __future__ import annotations
 SEED_LISTS = ("seeds", "calibration_seeds", "test_seeds")
 
 
-def simulate(config: dict, probe_map: bool) -> dict:
-    """A simulation job's keys: the simulation section but its seed lists, the robot, and
-    on a probe map the probe's episode length and jitter (not its map list or seeds)."""
+def simulate(config: dict, probe_map: bool, uncertain: bool = False) -> dict:
+    """A simulation job's keys: the simulation section but its seed lists, the robot, on a
+    probe map the probe's episode length and jitter (not its map list or seeds), and in a
+    second round drawn where a model is uncertain (`uncertain`) how that draw is made (the
+    model is the job's input file)."""
     out = {
         "simulation": {k: v for k, v in config["simulation"].items() if k not in SEED_LISTS},
         "robot": config["robot"],
     }
     if probe_map:
         out["probe"] = {k: v for k, v in config["probe"].items() if k not in ("maps", "seeds")}
+    if uncertain:
+        out["second_round"] = {k: config["second_round"][k] for k in ("top_fraction", "ahead_m")}
     return out
 
 

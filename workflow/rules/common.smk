@@ -130,8 +130,21 @@ def spec(wildcards):
     return str(MAPS[wildcards.map].spec_path)
 
 
+SECOND = config["second_round"]
+
+
 def seeds(map_name):
-    """Simulation seeds (one job each) of a map: test maps may have more runs."""
+    """Simulation seeds (one job each) of a map: test maps may have more runs; training
+    maps a second round's (second_round.seeds)."""
+    if map_name in ROLES["train"]:
+        return first_round_seeds(map_name) + SECOND["seeds"]
+    return first_round_seeds(map_name)
+
+
+def first_round_seeds(map_name):
+    """The seeds of a map but a second round's: what fixes the patch geometry (rule
+    footprint), so that both rounds and the model that chose the second one's spawns cut
+    the same patches."""
     if map_name in PROBE_MAPS:
         return config["probe"]["seeds"]
     sim = config["simulation"]
@@ -142,10 +155,42 @@ def seeds(map_name):
     return sim["seeds"]
 
 
-def sim_cfg(map_name):
+# The first-round model of a second round drawn where it is uncertain: an input file.
+SECOND_MODEL = SECOND["model"] or []
+if SECOND["seeds"] and SECOND["spawn"] == "uncertain":
+    if not os.path.isfile(SECOND_MODEL) or not zipfile.is_zipfile(SECOND_MODEL):
+        raise WorkflowError(
+            f"config: key 'second_round.model': {SECOND_MODEL} is not a model file "
+            f"(a model.pt, torch zip, relative to {os.getcwd()})"
+        )
+
+
+def uncertain_job(map_name, seed):
+    """A second round's job whose spawns go where the first-round model is uncertain."""
+    return (
+        SECOND["spawn"] == "uncertain"
+        and map_name in ROLES["train"]
+        and int(seed) in SECOND["seeds"]
+    )
+
+
+def sim_cfg(map_name, seed):
     """A simulation job's config keys (krocktrav.params: not the seed lists)."""
-    obj = kparams.simulate(config, map_name in PROBE_MAPS)
+    obj = kparams.simulate(
+        config, map_name in PROBE_MAPS, uncertain=uncertain_job(map_name, seed)
+    )
     return shlex.quote(json.dumps(obj, sort_keys=True))
+
+
+def acquisition(wildcards):
+    """A second round's uncertain job reads the first-round model's maps of its map
+    (rules/second_round.smk); any other job nothing."""
+    if not uncertain_job(wildcards.map, wildcards.seed):
+        return []
+    return [
+        f"{R}/second_round/{wildcards.map}/headings.npy",
+        f"{R}/second_round/{wildcards.map}/travmap.json",
+    ]
 
 
 # Every (map, seed) advancement job of the study, as parallel lists for expand(..., zip).

@@ -2,11 +2,16 @@
 rule footprint:
     input:
         code=code("footprint"),
-        poses=[f"{R}/poses/{m}/seed{s}.parquet" for m in TRAIN_MAPS for s in seeds(m)],
+        # The first round's runs: a second round's cut the same patches (common.smk).
+        poses=[
+            f"{R}/poses/{m}/seed{s}.parquet"
+            for m in TRAIN_MAPS
+            for s in first_round_seeds(m)
+        ],
         advancement=[
             f"{R}/advancement/{m}/seed{s}.parquet"
             for m in TRAIN_MAPS
-            for s in seeds(m)
+            for s in first_round_seeds(m)
         ],
         urdf=URDF,
     output:

@@ -113,6 +113,32 @@ properties:
           an episode ends as flipped when the body's up axis tilts more than this from world
           z, by pitch or roll (1.57: past vertical; on the maps no episode came back from
           beyond 1.57 rad, one came back from 1.56)
+  second_round:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      a second campaign round on the training maps (active sampling, docs/learning.md,
+      "A second round where the model is uncertain"): more simulation seeds whose spawns are
+      drawn at random, as a first round's, or where a first-round model is uncertain
+    properties:
+      seeds:
+        type: array
+        items: {type: integer, minimum: 0, maximum: 4294967295}
+        maxItems: 1000
+        uniqueItems: true
+        default: []
+        description: "simulation seeds of the training maps beyond simulation.seeds (one job each); [] = no second round"
+      spawn: {type: string, enum: [random, uncertain], default: uncertain, description: "random: spawns as simulation.spawn; uncertain: where the first-round model (model) is most uncertain about the first metres ahead"}
+      model:
+        type: [string, "null"]
+        default: null
+        description: >
+          spawn uncertain: the first round's model file (a model.pt of a study without
+          these seeds, relative to the working folder); its traversability maps of each
+          training map say where it is uncertain
+      top_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.2, description: "spawn uncertain: spawns are drawn uniformly among this share of a map's poses (place and heading) with the highest uncertainty"}
+      ahead_m: {type: number, minimum: 0, maximum: 100, default: 1.0, description: "spawn uncertain: a pose's uncertainty is the mean binary entropy of the model's probability over the straight line this far ahead of it (the first steps the episode walks)"}
   cleaning:
     type: object
     additionalProperties: false

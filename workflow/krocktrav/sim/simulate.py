@@ -16,8 +16,10 @@ import numpy as np
 
 from krocktrav.errors import KrockError
 from krocktrav.files import atomic_path
+from krocktrav.sim import second_round
 from krocktrav.sim.runlog import RunLog, code_version
 from krocktrav.sim.session import malloc_for_big_allocations, open_session
+from krocktrav.use.oriented_maps import OrientedMaps, load_dir
 from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)
@@ -169,15 +171,35 @@ def cell_poses(
 
 
 def job_spawns(
-    cfg: dict, map_name: str, hm: Heightmap, seed: int, spawn: str, geometry: dict
+    cfg: dict,
+    map_name: str,
+    hm: Heightmap,
+    seed: int,
+    spawn: str,
+    geometry: dict,
+    acquisition: OrientedMaps | None = None,
 ) -> tuple[np.ndarray, float]:
     """The (episodes, 3) spawn poses and the episode length of one (map, seed) job: the
     same every time (job_rng), so that a job's episodes can be walked again (data.oracle).
 
     A probe map (its sidecar lays out cells): each job walks every cell once, in shorter
-    episodes (config `probe`); any other map takes the spawn strategy `spawn`."""
+    episodes (config `probe`); with `acquisition` (a first-round model's oriented maps of
+    the map: a second round's job, config `second_round`), where that model is uncertain;
+    any other map takes the spawn strategy `spawn`."""
     sim = cfg["simulation"]
     probe = cfg["probe"] if "cells" in hm.meta else None
+    if acquisition is not None and not probe:
+        second = cfg["second_round"]
+        spawns = second_round.uncertain_spawns(
+            job_rng(map_name, seed),
+            hm,
+            acquisition,
+            sim["episodes_per_job"],
+            sim["spawn_margin_m"],
+            second["top_fraction"],
+            second["ahead_m"],
+        )
+        return spawns, sim["episode_s"]
     spawns = spawn_poses(
         job_rng(map_name, seed),
         hm,
@@ -228,11 +250,13 @@ def run_job(
     seed: int,
     out_mcap: str,
     spawn: str | None = None,
+    acquisition_dir: str | None = None,
 ) -> None:
     """Simulate `episodes_per_job` episodes of one map and seed; write one MCAP atomically.
 
     `spawn` is the map's spawn strategy (its spec's `spawn` field); None takes the config's
-    `simulation.spawn`."""
+    `simulation.spawn`. `acquisition_dir`: a first-round model's oriented maps of this map
+    (a travmap folder): the spawns go where it is uncertain (`second_round`)."""
 
     malloc_for_big_allocations()
     sim = cfg["simulation"]
@@ -243,8 +267,19 @@ def run_job(
     krock, robot_meta = session.krock, session.robot_meta()
     geometry = robot_meta["geometry"]
 
-    spawns, episode_s = job_spawns(cfg, map_name, hm, seed, spawn, geometry)
+    acquisition = None if acquisition_dir is None else load_dir(acquisition_dir)
+    spawns, episode_s = job_spawns(cfg, map_name, hm, seed, spawn, geometry, acquisition)
     spawn = "cells" if "cells" in hm.meta else spawn
+    second = None
+    if acquisition is not None:
+        spawn = "uncertain"
+        second = {
+            **{k: cfg["second_round"][k] for k in ("top_fraction", "ahead_m")},
+            "model": {
+                k: acquisition.info.get("model", {}).get(k) for k in ("file", "sha256", "name")
+            },
+            **second_round.summary(acquisition, spawns, cfg["second_round"]["ahead_m"]),
+        }
     dt = 1.0 / sim["pose_rate_hz"]
     n_steps = int(round(episode_s * sim["pose_rate_hz"]))
     ns_per_step = int(round(1e9 * dt))
@@ -294,6 +329,7 @@ def run_job(
                 "edge_margin_m": sim["edge_margin_m"],
                 "max_tilt_rad": sim["max_tilt_rad"],
                 "drop_height_m": sim["drop_height_m"],
+                **({"second_round": second} if second else {}),
             },
         )
         meta("robot", robot_meta)
