@@ -63,7 +63,9 @@ def prepare(results: Path, arm: str) -> Path:
     overlay = yaml.safe_load((ROOT / f"configs/second_round_{arm}.yaml").read_text())
     overlay["results"] = str(out)
     if arm == "uncertain":
-        overlay["second_round"]["model"] = str(results / "models/p6/model.pt")
+        # The first round's one-pass network (sweep point p6 of config.yaml's sweep).
+        first = onepass_models(results)[0]
+        overlay["second_round"]["model"] = str(results / f"models/{first}/model.pt")
     path = out / "overlay.yaml"
     path.write_text(yaml.safe_dump(overlay, sort_keys=False))
     return path
@@ -95,10 +97,13 @@ SEEDS = (0, 1)  # the one-pass network's training seeds compared in every study
 
 def onepass_models(results: Path) -> list[str]:
     """The model names of the one-pass network trained on all training runs on SEEDS (the
-    first round's are its sweep point and ensemble member ens1)."""
+    first round's are its sweep point and ensemble member ens1), sweep points first."""
     m = pd.read_csv(results / "evaluation/models.csv")
     m = m[(m["model"] == "onepass") & (m["train_fraction"] == 1.0)]
-    by_seed = {int(s): n for s, n in zip(m["seed"], m["model_name"], strict=True)}
+    m = m.sort_values("model_name", key=lambda n: ~n.str.fullmatch(r"p\d+"), kind="stable")
+    by_seed: dict[int, str] = {}
+    for seed, name in zip(m["seed"], m["model_name"], strict=True):
+        by_seed.setdefault(int(seed), name)
     missing = [s for s in SEEDS if s not in by_seed]
     if missing:
         raise SystemExit(f"{results}/evaluation/models.csv: no one-pass model of seed {missing}")
