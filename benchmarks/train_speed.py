@@ -134,7 +134,9 @@ def main() -> None:
     sweep = [job_s(p) + a.job_overhead_s for p in points]
     sel = max(points, key=lambda p: job_s(p) if p["model"] != baseline.NAME else 0)
     fractions = cfg["train"]["learning_curve"]["fractions"]
-    curve = [job_s(sel, f) + a.job_overhead_s for f in fractions]
+    # A learning-curve network trains for as many optimizer steps as on all runs.
+    n = a.train_samples
+    curve = [job_s(train.same_steps(sel, n, round(n * f)), f) + a.job_overhead_s for f in fractions]
     evaluate = 0.0
     for p in points + [sel] * len(fractions):
         r = rates[p["model"]]

@@ -332,6 +332,25 @@ def test_subsample_keeps_whole_runs_nested_and_seeded():
     assert not ten.equals(train.subsample_runs(s, 0.1, 1))
 
 
+def test_a_learning_curve_model_trains_for_as_many_steps_as_on_all_runs():
+    """A share of the samples gets its epochs, tail and patience scaled up by the inverse
+    share (the same optimizer steps); all of them, and the baseline, keep theirs."""
+    hp = train.check_hyperparameters({**HP, "model": "cnn"})
+    hp.update(epochs=2, tail_epochs=1, patience=3, batch_size=128)
+    tenth = train.same_steps(hp, 17_368, 1_737)
+    assert (tenth["epochs"], tenth["tail_epochs"], tenth["patience"]) == (20, 10, 30)
+    assert {k: v for k, v in tenth.items() if k not in ("epochs", "tail_epochs", "patience")} == {
+        k: v for k, v in hp.items() if k not in ("epochs", "tail_epochs", "patience")
+    }
+    steps = lambda h, n: (h["epochs"] + h["tail_epochs"]) * -(-n // h["batch_size"])  # noqa: E731
+    # The same steps up to the last, partial batch of each epoch (420 against 408).
+    assert steps(tenth, 1_737) == pytest.approx(steps(hp, 17_368), rel=0.05)
+    assert train.same_steps(hp, 17_368, 17_368) == hp
+    assert train.same_steps({**hp, "patience": None}, 100, 30)["patience"] is None
+    rf = {**hp, "model": "hog_rf"}
+    assert train.same_steps(rf, 100, 10) == rf
+
+
 def test_sweep_grid_expands_in_order_and_counts_the_baseline_once():
     cfg = copy.deepcopy(SMALL)
     cfg["train"]["sweep"] = [

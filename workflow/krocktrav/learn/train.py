@@ -260,9 +260,9 @@ def run(
     from krocktrav.learn import tracking
 
     hp = check_hyperparameters(hp)
-    train_samples = subsample_runs(
-        PatchSet(train_parquet, patch_dirs).samples, fraction, fraction_seed
-    )
+    all_samples = PatchSet(train_parquet, patch_dirs).samples
+    train_samples = subsample_runs(all_samples, fraction, fraction_seed)
+    hp = same_steps(hp, len(all_samples), len(train_samples))
     train_set = PatchSet(train_samples, patch_dirs)
     val_set = PatchSet(validation_parquet, patch_dirs)
     out = Path(out_dir)
@@ -281,6 +281,22 @@ def run(
         run.finish(result, model, val_set)
     write_json(out / "metrics.json", result)
     return result
+
+
+def same_steps(hp: dict, n_all: int, n_kept: int) -> dict:
+    """A network trained on `n_kept` of the `n_all` training samples (a learning-curve
+    model) gets its epochs (one-cycle and tail) and patience multiplied by n_all / n_kept,
+    rounded: as many optimizer steps as on all of them. With the epochs kept, a 10% share
+    trains for a tenth of the steps and the curve measures the optimizer, not the data
+    (seen: 42 steps, a validation AUC below 0.5). The baseline has no epochs: left as is."""
+    if n_kept >= n_all or hp["model"] == baseline.NAME:
+        return hp
+    k = n_all / max(n_kept, 1)
+    out = {**hp, "epochs": max(1, round(hp["epochs"] * k))}
+    out["tail_epochs"] = round(hp["tail_epochs"] * k)
+    if hp["patience"] is not None:  # as many steps without a better validation AUC
+        out["patience"] = max(1, round(hp["patience"] * k))
+    return out
 
 
 def subsample_runs(samples, fraction: float, seed: int):
