@@ -33,6 +33,9 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from readme_tables import put_file  # noqa: E402
 
+from krocktrav import config as kconfig  # noqa: E402
+from krocktrav.learn import train  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 ARMS = ("random", "uncertain")
 # What both rounds share: copied, with their times, so that Snakemake reruns only what
@@ -129,6 +132,45 @@ def training_runs(results: Path) -> pd.DataFrame:
     return pd.concat(rows, ignore_index=True)
 
 
+def seen_runs(results: Path, fraction: float = 1.0, seed: int = 0) -> pd.DataFrame:
+    """The runs (map, seed, episode) a model learned from, with their simulated seconds:
+    the training split's (a learning-curve model's share of them: learn.train's own draw)
+    and the validation split's."""
+    cols = ["map", "seed", "episode"]
+    tr = pd.read_parquet(results / "dataset/train.parquet", columns=cols)
+    va = pd.read_parquet(results / "dataset/validation.parquet", columns=cols)
+    seen = pd.concat([train.subsample_runs(tr, fraction, seed), va]).drop_duplicates()
+    return seen.merge(training_runs(results), on=cols, how="left")
+
+
+def curve(results: Path) -> str:
+    """Test AUC against the simulated seconds the model learned from: the first round's
+    learning curve (seed 0, random spawns) and each round's seed-0 one-pass network."""
+    lc_seed = kconfig.validate(kconfig.load(ROOT / "config.yaml"))["train"]["learning_curve"]
+    m = pd.read_csv(results / "evaluation/models.csv")
+    lc = m[(m["model"] == "onepass") & (m["train_fraction"] < 1.0)].sort_values("train_fraction")
+    rows = [(f"first round, {f:.0%} of its training runs ({n})", results, n, f)
+            for n, f in zip(lc["model_name"], lc["train_fraction"], strict=True)]  # fmt: skip
+    first = onepass_models(results)[0]
+    rows.append((f"first round ({first})", results, first, 1.0))
+    for arm in ARMS:
+        r = arm_dir(results, arm)
+        rows.append((f"+ {arm} round ({onepass_models(r)[0]})", r, onepass_models(r)[0], 1.0))
+    lines = [
+        "| seed 0, trained on | runs seen | their simulated s | mean test AUC [95%] |",
+        "|---|---|---|---|",
+    ]
+    for label, r, name, f in rows:
+        seen = seen_runs(r, f, lc_seed["seed"])
+        row = pd.read_csv(r / "evaluation/models.csv").set_index("model_name").loc[name]
+        lines.append(
+            f"| {label} | {len(seen):,} | {seen['end_s'].sum():,.0f} | "
+            f"{row['test_auc_mean']:.3f} [{row['test_auc_mean_lo']:.3f}, "
+            f"{row['test_auc_mean_hi']:.3f}] |"
+        )
+    return "\n".join(lines)
+
+
 def replicates(results: Path, names: list[str]) -> tuple[np.ndarray, list[str]]:
     """(n_boot,) mean over the test maps of the models' mean AUC per bootstrap replicate
     (the evaluation's seeded replicates: the same resamples of runs for every model), and
@@ -210,7 +252,7 @@ def main() -> None:
     if not a.no_run:
         for arm in ARMS:
             print(f"{arm}: {run_arm(results, arm, a.cores):.0f} s", flush=True)
-    block = table(results)
+    block = table(results) + "\n\n" + curve(results)
     print(block)
     if a.doc:
         put_file(a.doc, "second_round", block)
