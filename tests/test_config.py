@@ -94,6 +94,26 @@ def test_snakemake_stops_before_any_job(tmp_path):
     assert not (work / "results").exists()
 
 
+def test_a_second_round_refuses_a_model_it_would_retrain(tmp_path):
+    """second_round.model must be a model file and not one of this study's: those train
+    on the round it would choose (a cycle)."""
+    import zipfile
+
+    work = copy_project(tmp_path)
+    for model, expected in (
+        ("none.pt", "none.pt is not a model file"),
+        ("results/small/models/p0/model.pt", "is a model of this study (results/small)"),
+    ):
+        cfg = broken("second_round", {"seeds": [5], "model": model})
+        (work / "bad.yaml").write_text(yaml.safe_dump(cfg))
+        if model != "none.pt":
+            (work / model).parent.mkdir(parents=True)
+            with zipfile.ZipFile(work / model, "w") as z:
+                z.writestr("archive/data.pkl", b"")
+        res = snakemake(work, "-n", "--cores", "1", "--configfile", "bad.yaml")
+        assert res.returncode != 0 and expected in res.stdout + res.stderr, res.stderr[-2000:]
+
+
 def test_unknown_map_pattern_is_named(tmp_path):
     work = copy_project(tmp_path)
     (work / "bad.yaml").write_text(yaml.safe_dump(broken("maps.train", ["nowhere_*"])))

@@ -163,6 +163,13 @@ if SECOND["seeds"] and SECOND["spawn"] == "uncertain":
             f"config: key 'second_round.model': {SECOND_MODEL} is not a model file "
             f"(a model.pt, torch zip, relative to {os.getcwd()})"
         )
+    # This study's own models train on the round they would choose: a cycle.
+    if os.path.abspath(SECOND_MODEL).startswith(os.path.abspath(f"{R}/models") + os.sep):
+        raise WorkflowError(
+            f"config: key 'second_round.model': {SECOND_MODEL} is a model of this study "
+            f"({R}), which the second round retrains; give another study's model "
+            "(configs/second_round_uncertain.yaml)"
+        )
 
 
 def uncertain_job(map_name, seed):
