@@ -289,7 +289,9 @@ def test_a_second_round_simulates_only_the_training_maps_new_seed(rerun_copy):
     assert planned["simulate"] == 2 and planned["patches"] == 2, planned  # bumps, steps
     assert {"dataset", "train", "evaluate"} <= set(planned), planned
     assert not {"footprint", "calibrate", "acquisition"} & set(planned), planned
-    model = "results/small/models/p0/model.pt"
+    # The first round's model, kept out of this study's models (which the round retrains).
+    model = "round1.pt"
+    shutil.copy(rerun_copy / "results/small/models/p0/model.pt", rerun_copy / model)
     planned = _dry_run_with(
         rerun_copy, {"second_round": {"seeds": [5], "spawn": "uncertain", "model": model}}
     )
@@ -305,7 +307,8 @@ def test_a_second_round_draws_its_spawns_where_the_first_model_is_uncertain(reru
     from krocktrav.sim import second_round
     from krocktrav.use import oriented_maps
 
-    model = "results/small/models/p0/model.pt"
+    model = "round1.pt"  # the first round's model, kept out of this study's models
+    shutil.copy(rerun_copy / "results/small/models/p0/model.pt", rerun_copy / model)
     cfg = yaml.safe_load((rerun_copy / SMALL).read_text())
     cfg["second_round"] = {"seeds": [5], "model": model, "top_fraction": 0.1}
     (rerun_copy / "second.yaml").write_text(yaml.safe_dump(cfg))
