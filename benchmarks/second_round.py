@@ -19,6 +19,7 @@ round's terrain, logs and patches, so only the new round and what reads it runs.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import shutil
 import subprocess
@@ -122,6 +123,7 @@ def training_maps(results: Path) -> set[str]:
     }
 
 
+@functools.cache  # every row of both tables reads its folder's runs: read them once
 def training_runs(results: Path) -> pd.DataFrame:
     """One row per training run (map, seed, episode) with its simulated seconds."""
     rows = []

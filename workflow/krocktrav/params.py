@@ -4,6 +4,8 @@ list adds or drops jobs through the wildcards; it changes no other job)."""
 
 from __future__ import annotations
 
+from krocktrav.sim import second_round
+
 # The seed lists say which jobs exist (the seed is the job's wildcard): no job reads them.
 SEED_LISTS = ("seeds", "calibration_seeds", "test_seeds")
 
@@ -20,7 +22,7 @@ def simulate(config: dict, probe_map: bool, uncertain: bool = False) -> dict:
     if probe_map:
         out["probe"] = {k: v for k, v in config["probe"].items() if k not in ("maps", "seeds")}
     if uncertain:
-        out["second_round"] = {k: config["second_round"][k] for k in ("top_fraction", "ahead_m")}
+        out["second_round"] = {k: config["second_round"][k] for k in second_round.DRAW_KEYS}
     return out
 
 

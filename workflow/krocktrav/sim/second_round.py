@@ -17,6 +17,10 @@ from krocktrav.errors import DataError
 from krocktrav.use.oriented_maps import OrientedMaps
 from krocktrav.world.heightmap import Heightmap
 
+# The keys of config `second_round` a job drawn where a model is uncertain reads (its seeds
+# say which jobs exist; its model is the job's input file): its params and its record.
+DRAW_KEYS = ("top_fraction", "ahead_m")
+
 
 def entropy_bits(p: np.ndarray) -> np.ndarray:
     """Binary entropy (bits) of probabilities: 1 at 0.5, 0 at 0 and 1, NaN where p is."""
@@ -29,7 +33,7 @@ def path_uncertainty(maps: OrientedMaps, ahead_m: float) -> np.ndarray:
     line from it to `ahead_m` ahead (one a grid spacing); NaN where one of them is unknown
     or off the grid."""
     h = entropy_bits(maps.probs)
-    k_n, ny, nx = h.shape
+    _, ny, nx = h.shape
     d = maps.spacing_m
     steps = np.arange(0.0, ahead_m + 1e-9, d)
     pad = int(np.ceil(ahead_m / d)) + 1

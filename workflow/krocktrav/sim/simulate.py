@@ -274,7 +274,7 @@ def run_job(
     if acquisition is not None:
         spawn = "uncertain"
         second = {
-            **{k: cfg["second_round"][k] for k in ("top_fraction", "ahead_m")},
+            **{k: cfg["second_round"][k] for k in second_round.DRAW_KEYS},
             "model": {
                 k: acquisition.info.get("model", {}).get(k) for k in ("file", "sha256", "name")
             },
