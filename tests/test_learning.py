@@ -12,6 +12,7 @@ import yaml
 from conftest import ROOT
 from krocktrav import config as kconfig
 from krocktrav.data.dataset import PatchSet, roles
+from krocktrav.errors import KrockError
 from krocktrav.files import write_npy
 from krocktrav.learn import (
     baseline,
@@ -330,6 +331,16 @@ def test_subsample_keeps_whole_runs_nested_and_seeded():
     assert set(ten["episode"]) <= set(thirty["episode"])  # nested
     assert ten.equals(train.subsample_runs(s, 0.1, 0))
     assert not ten.equals(train.subsample_runs(s, 0.1, 1))
+
+
+def test_a_held_out_model_leaves_out_every_sample_of_its_maps():
+    s = pd.DataFrame({"map": ["a", "b", "c", "b"], "seed": 0, "episode": [0, 1, 2, 3]})
+    kept = train.without_maps(s, ["b", "c"])
+    assert kept["map"].tolist() == ["a"] and kept.index.tolist() == [0]
+    assert train.without_maps(s, []) is s
+    with pytest.raises(KrockError, match="small_bumsp hold no training sample"):
+        train.without_maps(s, ["b", "small_bumsp"])
+    assert len(train.without_maps(s, ["small_bumsp"], check=False)) == 4  # validation
 
 
 def test_a_learning_curve_model_trains_for_as_many_steps_as_on_all_runs():

@@ -77,6 +77,7 @@ def test_mlflow_store_as_its_users_expect(small_study):
         "sweep-point",
         "learning-curve",
         "ensemble-member",
+        "held-out",
         "selection",
         "evaluation",
         "evaluation-summary",
@@ -100,7 +101,8 @@ def test_mlflow_store_as_its_users_expect(small_study):
         model = mlflow.models.get_model_info(m.model_uri)
         assert model.signature is not None
         flavours[m.source_run_id] = set(model.flavors)
-    assert len(flavours) == 5  # 3 points, the learning-curve model and ensemble member 1
+    # 3 points, the learning-curve model, ensemble member 1 and the held-out model.
+    assert len(flavours) == 6
     model_of = {r.info.run_id: r.data.tags.get("krocktrav.model") for r in runs}
     for run_id, f in flavours.items():
         assert ("sklearn" if model_of[run_id] == "hog_rf" else "pytorch") in f
@@ -245,6 +247,8 @@ def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     after_model |= {"probe"}
     after_model |= {"plan_tune_walks", "plan_tune", "navigate", "plan_summary"}
     after_model |= {"plan_figure", "plan_gif"}
+    # The model held out from the tuning maps and its maps of them (plan.tune.holdout).
+    after_model |= {"holdout_model", "holdout_travmap"}
     assert (
         set(planned)
         == {"train", "select", "learning_curve", "ensemble_member", "probe_agreement", "all"}
@@ -252,6 +256,26 @@ def test_training_change_plans_only_training_and_evaluation(rerun_copy):
     ), planned
     assert planned["train"] == 2  # the baseline has no epochs: it stays
     assert planned["navigate"] == 2 and planned["plan_tune"] == 1  # network, network_open
+
+
+def test_tuning_maps_come_from_a_model_that_never_saw_them(small_study):
+    """plan.tune.holdout: the network's maps the planner is tuned on are of the maps'
+    configuration trained without the tuning maps (small_bumps), read by the tuning walks."""
+    res = small_study / "results/small"
+    held = json.loads((res / "models/holdout/metrics.json").read_text())
+    base = json.loads((res / "models/selected.json").read_text())
+    assert held["excluded_maps"] == ["small_bumps"]
+    assert held["hyperparameters"] == base["hyperparameters"]
+    plans = json.loads((res / "plan/tune/small_bumps/network/plans.json").read_text())
+    assert plans["maps"]["file"].endswith("plan/tune/small_bumps/holdout_maps/headings.npy")
+    assert not (res / "travmap/small_bumps").exists()  # the maps' model maps no tuning map
+
+
+def test_tuning_on_the_maps_model_plans_its_maps_instead(rerun_copy):
+    tune = {"maps": ["small_bumps"], "pairs_per_map": 2, "failure_m": [20.0], "holdout": False}
+    planned = _dry_run_with(rerun_copy, {"plan": {"tune": tune}})
+    assert planned["travmap"] == 1 and planned["plan_tune_walks"] == 1, planned  # small_bumps
+    assert not {"holdout_model", "holdout_travmap", "train"} & set(planned), planned
 
 
 def test_adding_a_test_map_plans_only_that_maps_jobs(rerun_copy):

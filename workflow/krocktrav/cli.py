@@ -155,6 +155,13 @@ def parser() -> argparse.ArgumentParser:
         help="with --selected: ensemble member k, trained with the seed + k",
     )
     s.add_argument(
+        "--exclude-maps",
+        nargs="+",
+        default=[],
+        metavar="MAP",
+        help="leave every sample of these maps out (the planner's held-out model, nav.tune)",
+    )
+    s.add_argument(
         "--config", required=True, help="JSON or YAML: train.device, train.learning_curve.seed"
     )
     s.add_argument("--threads", type=int, default=2)

@@ -135,7 +135,17 @@ def train(a):
         if a.hp is not None or a.fraction < 1.0:
             raise KrockError("--member k retrains the --selected configuration on every run")
         hp = {**hp, "seed": (hp["seed"] + a.member) % 2**32}
-    role = "ensemble-member" if a.member else "learning-curve" if a.selected else "sweep-point"
+    if a.exclude_maps and (a.member or a.fraction < 1.0):
+        raise KrockError("--exclude-maps trains the configuration on every run of the others")
+    role = (
+        "held-out"
+        if a.exclude_maps
+        else "ensemble-member"
+        if a.member
+        else "learning-curve"
+        if a.selected
+        else "sweep-point"
+    )
     cfg = config.load(a.config)["train"]
     train.run(
         hp,
@@ -151,6 +161,7 @@ def train(a):
         fraction=a.fraction,
         fraction_seed=cfg["learning_curve"]["seed"],  # used where fraction < 1 only
         role=role,
+        exclude_maps=a.exclude_maps,
     )
 
 

@@ -164,7 +164,9 @@ if SECOND["seeds"] and SECOND["spawn"] == "uncertain":
             f"(a model.pt, torch zip, relative to {os.getcwd()})"
         )
     # This study's own models train on the round they would choose: a cycle.
-    if os.path.abspath(SECOND_MODEL).startswith(os.path.abspath(f"{R}/models") + os.sep):
+    if os.path.abspath(SECOND_MODEL).startswith(
+        os.path.abspath(f"{R}/models") + os.sep
+    ):
         raise WorkflowError(
             f"config: key 'second_round.model': {SECOND_MODEL} is a model of this study "
             f"({R}), which the second round retrains; give another study's model "
@@ -282,11 +284,11 @@ if config["travmap"]["model"] in POINTS:
     ENS_BASE_INFO = f"{R}/models/{ENS_BASE}/metrics.json"
 else:
     ENS_BASE, ENS_BASE_INFO = "selected", f"{R}/models/selected.json"
-TRAVMAP_MEMBERS = (
-    [f"{R}/models/{e}/model.pt" for e in ENS]
-    if config["travmap"]["model"] == "selected" or config["travmap"]["model"] in POINTS
-    else []
+# The maps' model is this study's (it can be retrained: ensemble, held-out model).
+STUDY_MAPS_MODEL = (
+    config["travmap"]["model"] == "selected" or config["travmap"]["model"] in POINTS
 )
+TRAVMAP_MEMBERS = [f"{R}/models/{e}/model.pt" for e in ENS] if STUDY_MAPS_MODEL else []
 
 
 def travmap_geometry(wildcards):
@@ -295,7 +297,7 @@ def travmap_geometry(wildcards):
     a model from elsewhere (it brings its geometry)."""
     if wildcards.map in ROLES["test"]:
         return [f"{R}/patches/{wildcards.map}/geometry.json"]
-    if config["travmap"]["model"] == "selected" or config["travmap"]["model"] in POINTS:
+    if STUDY_MAPS_MODEL:
         return [f"{R}/dataset/geometry.json"]
     return []
 
@@ -327,6 +329,9 @@ TUNE_KINDS = sorted(
     else set()
 )
 TUNE_MAPS = kdataset.match(ROLES["train"], PLAN["tune"]["maps"]) if TUNE_KINDS else []
+# plan.tune.holdout: the network's maps of the tuning maps by the maps' configuration
+# trained without them (rule holdout_model), as new to it as the test maps are.
+HOLDOUT = "network" in TUNE_KINDS and PLAN["tune"]["holdout"] and STUDY_MAPS_MODEL
 
 
 def plan_maps():
@@ -416,6 +421,14 @@ def oriented_maps(method, map_name):
         else f"{R}/plan/{map_name}/{kind}_maps"
     )
     return {"maps": f"{base}/headings.npy", "maps_info": f"{base}/travmap.json"}
+
+
+def tune_maps(kind, map_name):
+    """The oriented maps a tuning walk plans on: for the network, the held-out model's."""
+    if kind == "network" and HOLDOUT:
+        base = f"{R}/plan/tune/{map_name}/holdout_maps"
+        return {"maps": f"{base}/headings.npy", "maps_info": f"{base}/travmap.json"}
+    return oriented_maps(kind, map_name)
 
 
 def method_inputs(method, map_name):

@@ -101,11 +101,47 @@ rule truth_maps:
         " --out-dir {params.out_dir:q} > {log:q} 2>&1"
 
 
+# The network's maps of a tuning map by the model held out from the tuning maps
+# (plan.tune.holdout). Only the arrays and sidecar are kept (shadow): the pictures are
+# the travmap rule's, of the maps' model.
+rule holdout_travmap:
+    input:
+        unpack(travmap_map),
+        code=code("travmap"),
+        model=f"{R}/models/holdout/model.pt",
+        run_info=f"{R}/models/holdout/metrics.json",
+        geometry=f"{R}/dataset/geometry.json",
+    output:
+        headings=f"{R}/plan/tune/{{map}}/holdout_maps/headings.npy",
+        sidecar=f"{R}/plan/tune/{{map}}/holdout_maps/travmap.json",
+    log:
+        f"{R}/logs/holdout_travmap/{{map}}.log",
+    benchmark:
+        f"{R}/benchmarks/holdout_travmap/{{map}}.tsv"
+    group:
+        "post"
+    shadow:
+        SHADOW
+    conda:
+        "../../envs/learning.yaml"
+    threads: config["train"]["threads"]
+    resources:
+        mem_mb=3000,
+    params:
+        cfg=cfg_keys({"travmap": ["headings", "stride_px"]}),
+        out_dir=lambda w, output: os.path.dirname(output.sidecar),
+        malloc=TORCH_ENV,
+    shell:
+        "{params.malloc} krocktrav travmap --heightmap {input.heights:q} --model {input.model:q}"
+        " --config {params.cfg} --geometry={input.geometry:q} --run-info={input.run_info:q}"
+        " --threads {threads} --out-dir {params.out_dir:q} > {log:q} 2>&1"
+
+
 # Tuning walks on a training map: every cost variant of plan.tune, every plan walked open
 # loop (refused or not), for nav.tune.
 rule plan_tune_walks:
     input:
-        unpack(lambda w: oriented_maps(w.kind, w.map)),
+        unpack(lambda w: tune_maps(w.kind, w.map)),
         code=code("navigate"),
         pairs=f"{R}/plan/{{map}}/pairs.json",
         heights=f"{R}/terrain/{{map}}.npy",

@@ -186,3 +186,46 @@ rule ensemble_member:
         " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
         " --geometry {input.train_geometry:q}"
         " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"
+
+
+# The maps' configuration trained without the tuning maps (plan.tune.holdout): their
+# network maps for nav.tune come from it (rule holdout_travmap).
+rule holdout_model:
+    input:
+        **patch_files(TRAIN_MAPS),
+        code=code("train"),
+        base=ENS_BASE_INFO,
+        train=f"{R}/dataset/train.parquet",
+        validation=f"{R}/dataset/validation.parquet",
+        train_geometry=f"{R}/dataset/geometry.json",
+        study=f"{R}/mlflow/study.json",
+    output:
+        model=f"{R}/models/holdout/model.pt",
+        metrics=f"{R}/models/holdout/metrics.json",
+    log:
+        f"{R}/logs/train/holdout.log",
+    benchmark:
+        f"{R}/benchmarks/train/holdout.tsv"
+    # Between select and evaluate, as learning_curve.
+    group:
+        "post"
+    shadow:
+        SHADOW
+    conda:
+        "../../envs/learning.yaml"
+    threads: config["train"]["threads"]
+    resources:
+        mem_mb=6000,
+        runtime=120,
+    params:
+        maps=TUNE_MAPS,
+        dirs=lambda w, input: patch_dirs(input.patches),
+        out_dir=lambda w, output: os.path.dirname(output.model),
+        cfg=cfg_keys({"train": ["device"]}),
+        malloc=TORCH_ENV,
+    shell:
+        "{params.malloc} krocktrav train --selected {input.base:q} --name holdout"
+        " --exclude-maps {params.maps:q} --threads {threads} --config {params.cfg}"
+        " --train {input.train:q} --validation {input.validation:q} --patches {params.dirs:q}"
+        " --geometry {input.train_geometry:q}"
+        " --study {input.study:q} --out-dir {params.out_dir:q} > {log:q} 2>&1"

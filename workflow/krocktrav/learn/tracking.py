@@ -377,8 +377,11 @@ def _pins(*names: str) -> list[str]:
 
 
 @contextlib.contextmanager
-def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val_set, fraction):
-    """A child run of the study for one model being trained (ends FAILED on an error)."""
+def training_run(
+    study_json: str, name: str, role: str, hp: dict, train_set, val_set, fraction, excluded=()
+):
+    """A child run of the study for one model being trained (ends FAILED on an error);
+    `excluded`: the maps left out of its training (a held-out model)."""
     import mlflow
 
     study = open_study(study_json)
@@ -416,6 +419,7 @@ def training_run(study_json: str, name: str, role: str, hp: dict, train_set, val
                 "val_samples": len(val_set),
                 "patch_pixels": train_set.shape[-1],
             }
+            | ({"excluded_maps": ",".join(excluded)} if excluded else {})
         )
         log_input(train_data, "training")
         log_input(val_data, "validation")

@@ -253,20 +253,28 @@ def run(
     fraction: float = 1.0,
     fraction_seed: int = 0,
     role: str = "sweep-point",
+    exclude_maps: list[str] | None = None,
 ) -> dict:
     """Train the model `name` (a sweep point `p<i>` or a learning-curve model) with
     hyperparameters `hp` on the split tables, whose patches are in `patch_dirs`; log it as a
-    child of the study run. `fraction` < 1 keeps that share of the training runs (seeded)."""
+    child of the study run. `fraction` < 1 keeps that share of the training runs (seeded).
+    `exclude_maps`: every sample of these maps leaves both tables (the held-out model that
+    maps them for the planner's tuning, nav.tune)."""
     from krocktrav.learn import tracking
 
     hp = check_hyperparameters(hp)
-    all_samples = PatchSet(train_parquet, patch_dirs).samples
+    exclude = sorted(exclude_maps or [])
+    all_samples = without_maps(PatchSet(train_parquet, patch_dirs).samples, exclude)
     train_samples = subsample_runs(all_samples, fraction, fraction_seed)
     hp = same_steps(hp, len(all_samples), len(train_samples))
     train_set = PatchSet(train_samples, patch_dirs)
-    val_set = PatchSet(validation_parquet, patch_dirs)
+    val_set = PatchSet(
+        without_maps(PatchSet(validation_parquet, patch_dirs).samples, exclude, check=False),
+        patch_dirs,
+    )
     out = Path(out_dir)
-    with tracking.training_run(study_json, name, role, hp, train_set, val_set, fraction) as run:
+    run_args = (study_json, name, role, hp, train_set, val_set, fraction, exclude)
+    with tracking.training_run(*run_args) as run:
         result, model = train_model(
             hp,
             threads,
@@ -278,6 +286,8 @@ def run(
             on_epoch=run.log_epoch,
         )
         result.update(name=name, fraction=fraction, run_id=run.run_id)
+        if exclude:
+            result["excluded_maps"] = exclude
         run.finish(result, model, val_set)
     write_json(out / "metrics.json", result)
     return result
@@ -297,6 +307,17 @@ def same_steps(hp: dict, n_all: int, n_kept: int) -> dict:
     if hp["patience"] is not None:  # as many steps without a better validation AUC
         out["patience"] = max(1, round(hp["patience"] * k))
     return out
+
+
+def without_maps(samples, maps: list[str], check: bool = True):
+    """The samples of every map but `maps`; with `check`, a name that holds no sample is an
+    error (a typo would otherwise train on everything)."""
+    if not maps:
+        return samples
+    missing = sorted(set(maps) - set(samples["map"].unique()))
+    if check and missing:
+        raise KrockError(f"--exclude-maps: {', '.join(missing)} hold no training sample")
+    return samples[~samples["map"].isin(maps)].reset_index(drop=True)
 
 
 def subsample_runs(samples, fraction: float, seed: int):

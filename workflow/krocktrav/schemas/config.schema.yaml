@@ -458,6 +458,7 @@ properties:
             uniqueItems: true
             default: [10.0, 40.0]
             description: the cost variants, cost.failure_m values (the rest of plan.cost as set)
+          holdout: {type: boolean, default: true, description: "the network's maps of the tuning maps come from a model of the maps' configuration trained without them (models/holdout, rule holdout_model): on a map it trained on, the network is surer than on a new one, and a success model fitted there is optimistic on new maps. false: the maps' model itself (one training fewer). Only where travmap.model is this study's (selected or a sweep point): a model from elsewhere cannot be retrained"}
       pairs_per_map: {type: integer, minimum: 1, maximum: 1000, default: 2, description: "seeded start/goal pairs per map (at most 1000: each is a simulated walk per method)"}
       seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0, description: seeds the start/goal pairs (with the map name)}
       min_distance_m: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 3.0, description: "shortest straight-line distance between a pair's start and goal (at most max_distance_m, checked)"}
