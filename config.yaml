@@ -66,4 +66,12 @@ plan:
   # terrain_open walks the terrain cost's refused plans too: with network_open and the
   # straight line, three walks on every pair (the feasibility reference needs them).
   methods: [network, network_open, terrain, terrain_open, straight]
-  tune: {maps: ["train_*_01"], pairs_per_map: 10, failure_m: [10.0, 40.0]}
+  # Cost variants: failure_m, and the heading tolerance (the maps read at the worst of
+  # +-2 heading steps; the network's only: the terrain cost is the same at every heading).
+  # Measured on this study's training maps (tuning walks, failure_m 10), the right
+  # decisions were 0.900, 0.914, 0.929, 0.914, 0.914 at 0, 11.25, 22.5, 33.75, 45 deg.
+  tune:
+    maps: ["train_*_01"]
+    pairs_per_map: 10
+    failure_m: [10.0, 40.0]
+    heading_tolerance_deg: [0.0, 22.5]

@@ -20,9 +20,10 @@ from krocktrav import config
 from krocktrav.data.poses import read_mcap
 from krocktrav.errors import DataError
 from krocktrav.files import read_json, write_json
-from krocktrav.nav import navigate, planner, tune
+from krocktrav.nav import lattice, navigate, planner, tune
 from krocktrav.nav.bench import feasibility, make_pairs, reliability, summarise
 from krocktrav.nav.lattice import build_lattice, plan_path
+from krocktrav.nav.methods import tune_variants
 from krocktrav.nav.planner import Planner, SuccessModel
 from krocktrav.nav.record import log_summary_to_mlflow
 from krocktrav.nav.terrain_cost import terrain_maps, terrain_probability
@@ -554,6 +555,37 @@ def test_a_plan_predicted_to_fail_is_refused_with_its_reason(gap_world):
     assert fixed.min_success == 0.2
 
 
+def test_the_planner_reads_the_worst_heading_within_its_tolerance():
+    """cost.heading_tolerance_deg: each heading's map takes the worst of its neighbours
+    within the tolerance (whole steps, round the circle), unknown included; 0 keeps it."""
+    k = 16  # 22.5 deg steps
+    probs = np.full((k, 3, 4), 0.9, np.float32)
+    probs[0, 1, 1] = 0.2
+    probs[8, 2, 3] = np.nan
+    maps = OrientedMaps(probs, 2 * np.pi * np.arange(k) / k, np.arange(4.0), np.arange(3.0))
+    assert lattice.clear_of_obstacles(maps, 0.0, 0.0) is maps.probs
+    out = lattice.clear_of_obstacles(maps, 0.0, 22.5)  # one step either side
+    assert out[[15, 0, 1], 1, 1].tolist() == pytest.approx([0.2] * 3)
+    assert out[[2, 14], 1, 1].tolist() == pytest.approx([0.9, 0.9])
+    assert np.isnan(out[[7, 8, 9], 2, 3]).all() and np.isfinite(out[10, 2, 3])
+    wide = lattice.clear_of_obstacles(maps, 0.0, 40.0)  # rounds to two steps
+    assert wide[14, 1, 1] == pytest.approx(0.2) and wide[13, 1, 1] == pytest.approx(0.9)
+
+
+def test_the_tuning_sweep_crosses_failure_cost_and_heading_tolerance():
+    plan = _cfg(tune={"failure_m": [10.0, 40.0], "heading_tolerance_deg": [0.0, 22.5]})["plan"]
+    net = tune_variants(plan, "network")
+    assert [(v["failure_m"], v["heading_tolerance_deg"]) for v in net] == [
+        (10.0, 0.0),
+        (10.0, 22.5),
+        (40.0, 0.0),
+        (40.0, 22.5),
+    ]
+    # The terrain cost is the same at every heading: its first tolerance only.
+    ter = tune_variants(plan, "terrain")
+    assert [(v["failure_m"], v["heading_tolerance_deg"]) for v in ter] == [(10.0, 0.0), (40.0, 0.0)]
+
+
 def test_tuning_fits_the_success_model_and_threshold_on_walks(tmp_path):
     """Walks whose success follows q^0.5 (the maps' path probability too pessimistic):
     Platt scaling recovers it, the threshold separates the outcomes, and the variant with
@@ -584,10 +616,10 @@ def test_tuning_fits_the_success_model_and_threshold_on_walks(tmp_path):
         f = tmp_path / f"{map_name}.json"
         write_json(f, {"map": map_name, "method": "network", "tune": True, "trials": trials})
         files.append(str(f))
-    cfg = _cfg(tune={"failure_m": [10.0, 40.0]})
+    cfg = _cfg(tune={"failure_m": [10.0, 40.0], "heading_tolerance_deg": [0.0]})
     res = tune.tune(files, cfg)
     net = res["methods"]["network"]
-    assert net["variant"] == 0 and net["cost"] == {"failure_m": 10.0}
+    assert net["variant"] == 0 and net["cost"] == {"failure_m": 10.0, "heading_tolerance_deg": 0}
     assert net["right_decisions"] == 1.0
     assert 0.2 < net["min_success"] < 0.8
     assert len(res["sweep"]) == 2

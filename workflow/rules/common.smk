@@ -399,7 +399,7 @@ NAV_KEYS = LATTICE_KEYS + list(TRIAL_KEYS)
 TUNE_WALK_KEYS = [
     k for k in NAV_KEYS if k not in ("replan_s", "switch_margin", "min_success")
 ]
-TUNE_VARIANTS = {"failure_m": PLAN["tune"]["failure_m"]}
+TUNE_VARIANTS = {k: PLAN["tune"][k] for k in ("failure_m", "heading_tolerance_deg")}
 
 
 def pair_cfg(wildcards):

@@ -109,19 +109,27 @@ class Lattice:
         return np.unravel_index(node, self.shape)
 
 
-def clear_of_obstacles(maps: OrientedMaps, clearance_m: float) -> np.ndarray:
-    """Per heading, the worst probability within clearance_m of each grid point (unknown
-    spreads too): the robot follows a path within a few tenths of a metre, so a plan that
-    grazes a wall would meet it."""
+def clear_of_obstacles(
+    maps: OrientedMaps, clearance_m: float, heading_tolerance_deg: float = 0.0
+) -> np.ndarray:
+    """Per heading, the worst probability within clearance_m of each grid point and within
+    heading_tolerance_deg of the heading, in whole heading steps (unknown spreads too):
+    the robot follows a path within a few tenths of a metre and holds its heading only
+    within some degrees (its body sways +-10 deg in a stride, pure pursuit cuts corners),
+    so a plan that grazes a wall, or runs along a groove, would meet it."""
     import cv2
 
     r = int(round(clearance_m / maps.spacing_m))
-    if r < 1:
+    dk = int(round(heading_tolerance_deg / (360.0 / len(maps.probs))))
+    if r < 1 and dk < 1:
         return maps.probs
-    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     # NaN as -1 so that erosion spreads it; back to NaN after.
-    p = np.where(np.isnan(maps.probs), -1.0, maps.probs).astype(np.float32)
-    out = np.stack([cv2.erode(p[k], disc, borderType=cv2.BORDER_REPLICATE) for k in range(len(p))])
+    out = np.where(np.isnan(maps.probs), -1.0, maps.probs).astype(np.float32)
+    if r >= 1:
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        out = np.stack([cv2.erode(m, disc, borderType=cv2.BORDER_REPLICATE) for m in out])
+    # Headings are a circle: the last one's neighbours include the first.
+    out = np.min([np.roll(out, s, axis=0) for s in range(-dk, dk + 1)], axis=0)
     return np.where(out < 0, np.nan, out).astype(np.float32)
 
 
@@ -134,7 +142,7 @@ def build_lattice(maps: OrientedMaps, plan_cfg: dict) -> Lattice:
     risk = cost["failure_m"] * cost["windows_per_m"]
     prims = primitives(k_count, maps.spacing_m, plan_cfg["step_m"], plan_cfg["turn_radius_m"])
     pad = max(int(np.ceil(np.abs(p.pos).max())) for p in prims) + 1
-    probs = clear_of_obstacles(maps, plan_cfg["clearance_m"])
+    probs = clear_of_obstacles(maps, plan_cfg["clearance_m"], cost["heading_tolerance_deg"])
     known = np.isfinite(probs)
     nlogp = -np.log(np.clip(np.where(known, probs, 1.0), cost["floor"], 1.0))
     # Off the grid is unknown: pad so that every sample reads a cell.

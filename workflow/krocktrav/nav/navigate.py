@@ -23,7 +23,7 @@ from dataclasses import asdict
 from krocktrav.errors import DataError
 from krocktrav.files import atomic_path, read_json, write_json
 from krocktrav.nav import planner as planning
-from krocktrav.nav.methods import METHODS, TUNED
+from krocktrav.nav.methods import METHODS, TUNED, tune_variants
 from krocktrav.nav.walk import Simulator, walk_pairs, write_runlog_meta
 from krocktrav.sim.runlog import RunLog
 from krocktrav.world.heightmap import Heightmap
@@ -31,11 +31,9 @@ from krocktrav.world.heightmap import Heightmap
 log = logging.getLogger(__name__)
 
 
-def variants(cfg: dict, tune: bool) -> list[dict]:
+def variants(cfg: dict, tune: bool, kind: str | None) -> list[dict]:
     """The cost settings planned with: the tuning sweep's, or the config's one."""
-    if not tune:
-        return [{}]
-    return [{"failure_m": float(f)} for f in cfg["plan"]["tune"]["failure_m"]]
+    return tune_variants(cfg["plan"], kind) if tune else [{}]
 
 
 def run(
@@ -66,7 +64,7 @@ def run(
     plans, trials = [], []
     with atomic_path(out_mcap) as tmp:
         runlog = RunLog(tmp)
-        for v, cost in enumerate(variants(cfg, tune)):
+        for v, cost in enumerate(variants(cfg, tune, kind)):
             vcfg = {**cfg, "plan": {**cfg["plan"], "cost": {**cfg["plan"]["cost"], **cost}}}
             if tune:  # walk everything: the success model and threshold come from these
                 planner = planning.planner_for(vcfg, kind, maps, None)

@@ -94,6 +94,7 @@ def log_tuning(tuning: dict, tuning_json: str, study_json: str) -> None:
             mlflow.log_params(
                 {
                     f"{kind}.failure_m": m["cost"].get("failure_m"),
+                    f"{kind}.heading_tolerance_deg": m["cost"].get("heading_tolerance_deg"),
                     f"{kind}.min_success": m["min_success"],
                     f"{kind}.calibration_a": round(m["calibration"]["a"], 6),
                     f"{kind}.calibration_b": round(m["calibration"]["b"], 6),

@@ -16,7 +16,7 @@ import numpy as np
 from krocktrav.errors import DataError
 from krocktrav.files import read_json, write_json
 from krocktrav.nav.bench import reliability
-from krocktrav.nav.methods import maps_kind
+from krocktrav.nav.methods import maps_kind, tune_variants
 from krocktrav.nav.planner import SuccessModel
 
 # Where no tuning walk exists (training maps without pairs): say so, refuse below even odds.
@@ -55,17 +55,18 @@ def choose_threshold(pred: np.ndarray, hit: np.ndarray) -> tuple[float, float]:
 
 def tune(trial_files: list[str], cfg: dict) -> dict:
     """Per map kind: the sweep's table and the chosen cost, success model and threshold."""
-    costs = {i: {"failure_m": float(f)} for i, f in enumerate(cfg["plan"]["tune"]["failure_m"])}
+    costs: dict[str, dict[int, dict]] = {}
     walks: dict[tuple[str, int], list[dict]] = {}
     for f in trial_files:
         t = read_json(f)
         if not t.get("tune"):
             raise DataError(f"{f}: not a tuning trials file (expected tune: true)")
         kind = maps_kind(t["method"])
-        for v in costs:  # every variant, also of a map without pairs
+        costs[kind] = dict(enumerate(tune_variants(cfg["plan"], kind)))
+        for v in costs[kind]:  # every variant, also of a map without pairs
             walks.setdefault((kind, v), [])
         for tr in t["trials"]:
-            if tr["variant"] not in costs:
+            if tr["variant"] not in costs[kind]:
                 raise DataError(f"{f}: variant {tr['variant']} is not one of plan.tune's")
             walks[(kind, tr["variant"])].append(tr)
     methods, sweep = {}, []
@@ -81,7 +82,7 @@ def tune(trial_files: list[str], cfg: dict) -> dict:
             row = {
                 "kind": kind,
                 "variant": v,
-                "cost": costs[v],
+                "cost": costs[kind][v],
                 "pairs": len(walks[(kind, v)]),
                 "walks": len(ts),
                 "reached": int(hit.sum()),

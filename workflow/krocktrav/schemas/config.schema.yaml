@@ -458,6 +458,14 @@ properties:
             uniqueItems: true
             default: [10.0, 40.0]
             description: the cost variants, cost.failure_m values (the rest of plan.cost as set)
+          heading_tolerance_deg:
+            type: array
+            items: {type: number, minimum: 0, maximum: 90}
+            minItems: 1
+            maxItems: 10
+            uniqueItems: true
+            default: [0.0, 22.5]
+            description: "cost.heading_tolerance_deg values, each with every failure_m (a kind whose maps are the same at every heading, terrain, walks the first only)"
           holdout: {type: boolean, default: true, description: "the network's maps of the tuning maps come from a model of the maps' configuration trained without them (models/holdout, rule holdout_model): on a map it trained on, the network is surer than on a new one, and a success model fitted there is optimistic on new maps. false: the maps' model itself (one training fewer). Only where travmap.model is this study's (selected or a sweep point): a model from elsewhere cannot be retrained"}
       pairs_per_map: {type: integer, minimum: 1, maximum: 1000, default: 2, description: "seeded start/goal pairs per map (at most 1000: each is a simulated walk per method)"}
       seed: {type: integer, minimum: 0, maximum: 4294967295, default: 0, description: seeds the start/goal pairs (with the map name)}
@@ -515,6 +523,7 @@ properties:
           length: {type: number, minimum: 0, maximum: 1000000, default: 1.0, description: cost per metre walked}
           failure_m: {type: number, minimum: 0, maximum: 1000000, default: 20.0, description: "what a failure costs, in metres of walking: the detour worth taking to avoid a certain failure"}
           windows_per_m: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 1.5, description: "independent traversability windows per metre (1.5: one per 0.67 m, the flat-ground advancement over the 2 s window): a path's success probability is prod p^(ds x windows_per_m)"}
+          heading_tolerance_deg: {type: number, minimum: 0, maximum: 90, default: 22.5, description: "p is the worst within this angle of the heading too, in whole heading steps (rounded; 22.5 at 32 headings: two either side): the robot holds its heading only within some degrees (its body sways +-10 deg in a stride); 0: the heading's own"}
           floor: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.001, description: probabilities below this count as this (keeps costs finite; unknown pixels stay forbidden)}
       terrain:
         type: object
