@@ -420,14 +420,18 @@ def oriented_maps(method, map_name):
         if kind == "network"
         else f"{R}/plan/{map_name}/{kind}_maps"
     )
+    return maps_files(base)
+
+
+def maps_files(base):
+    """An oriented-maps folder's arrays and sidecar, as a job's inputs."""
     return {"maps": f"{base}/headings.npy", "maps_info": f"{base}/travmap.json"}
 
 
 def tune_maps(kind, map_name):
     """The oriented maps a tuning walk plans on: for the network, the held-out model's."""
     if kind == "network" and HOLDOUT:
-        base = f"{R}/plan/tune/{map_name}/holdout_maps"
-        return {"maps": f"{base}/headings.npy", "maps_info": f"{base}/travmap.json"}
+        return maps_files(f"{R}/plan/tune/{map_name}/holdout_maps")
     return oriented_maps(kind, map_name)
 
 

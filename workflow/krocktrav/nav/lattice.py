@@ -128,8 +128,8 @@ def clear_of_obstacles(
     if r >= 1:
         disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
         out = np.stack([cv2.erode(m, disc, borderType=cv2.BORDER_REPLICATE) for m in out])
-    # Headings are a circle: the last one's neighbours include the first.
-    out = np.min([np.roll(out, s, axis=0) for s in range(-dk, dk + 1)], axis=0)
+    if dk >= 1:  # headings are a circle: the last one's neighbours include the first
+        out = np.min([np.roll(out, s, axis=0) for s in range(-dk, dk + 1)], axis=0)
     return np.where(out < 0, np.nan, out).astype(np.float32)
 
 
