@@ -85,6 +85,22 @@ def test_the_default_config_is_valid():
     validate(yaml.safe_load((ROOT / "config.yaml").read_text()), "config.yaml")
 
 
+def _merged(base: dict, over: dict) -> dict:
+    """Snakemake's --configfile A B: B's sections update A's, key by key."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+@pytest.mark.parametrize("overlay", sorted(p.name for p in (ROOT / "configs").glob("*.yaml")))
+def test_every_overlay_on_the_default_config_is_valid(overlay):
+    base = yaml.safe_load((ROOT / "config.yaml").read_text())
+    over = yaml.safe_load((ROOT / "configs" / overlay).read_text())
+    assert over, overlay
+    validate(_merged(base, over), f"configs/{overlay}")
+
+
 def test_snakemake_stops_before_any_job(tmp_path):
     work = copy_project(tmp_path)
     (work / "bad.yaml").write_text(yaml.safe_dump(broken("simulation.episode_s", -3)))

@@ -289,11 +289,15 @@ def test_adding_a_test_map_plans_only_that_maps_jobs(rerun_copy):
 
 def test_more_test_seeds_simulate_only_the_test_maps(rerun_copy):
     """simulation.test_seeds adds runs to the test maps: their new simulations and what
-    reads them (patches, test set, evaluation, ...); no other simulation, no training."""
+    reads them (patches, test set, evaluation, ...); no other simulation, no training, no
+    traversability map and no navigation."""
     planned = _dry_run_with(rerun_copy, {"simulation": {"test_seeds": [0, 1, 2, 3]}})
     assert planned["simulate"] == 1 and planned["poses"] == 1, planned  # small_test seed 3
     assert planned["evaluate"] == 1 and planned["test_set"] == 1, planned
     assert not {"train", "select", "calibrate", "dataset", "mlflow_init"} & set(planned)
+    # The maps read the model and the terrain, not the runs: no map is redrawn and no
+    # navigation walked again (a test map's geometry.json is rewritten with its patches).
+    assert not {"travmap", "navigate", "plan_tune_walks"} & set(planned), planned
 
 
 def test_more_calibration_seeds_rerun_calibration_not_the_campaign(rerun_copy):

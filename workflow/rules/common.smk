@@ -292,13 +292,15 @@ TRAVMAP_MEMBERS = [f"{R}/models/{e}/model.pt" for e in ENS] if STUDY_MAPS_MODEL 
 
 
 def travmap_geometry(wildcards):
-    """The patch geometry the model must agree with: the map's own patches for a test map;
-    the training set's for an apply map and the selected model; none for an apply map and
-    a model from elsewhere (it brings its geometry)."""
-    if wildcards.map in ROLES["test"]:
-        return [f"{R}/patches/{wildcards.map}/geometry.json"]
+    """The patch geometry the model must agree with: the training set's for this study's
+    model (test_set checks every test map's patches against it, and a test map's own
+    geometry.json is rewritten whenever its runs change, which would redraw the maps and
+    rewalk the navigation for nothing); a test map's own patches for a model from
+    elsewhere; none for an apply map and a model from elsewhere (it brings its geometry)."""
     if STUDY_MAPS_MODEL:
         return [f"{R}/dataset/geometry.json"]
+    if wildcards.map in ROLES["test"]:
+        return [f"{R}/patches/{wildcards.map}/geometry.json"]
     return []
 
 
