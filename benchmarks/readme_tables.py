@@ -58,16 +58,30 @@ def _calibration(r: dict) -> str:
     )
 
 
+def _paired(r: dict) -> str:
+    """The model's mean test AUC minus the selected one's, with its paired interval."""
+    if r["selected"] == "True" or not r.get("test_auc_mean_minus_selected"):
+        return "-"  # the selected model itself, or a study from before the column
+    d, lo, hi = (float(r[f"test_auc_mean_minus_selected{k}"]) for k in ("", "_lo", "_hi"))
+    return f"{_signed(d)} [{_signed(lo)}, {_signed(hi)}]"
+
+
+def _signed(x: float) -> str:
+    return f"{x:+.3f}".replace("-0.000", "+0.000")  # no sign on a rounded zero
+
+
 def models(results: Path) -> str:
     rows = _rows(results / "evaluation/models.csv")
     n = rows[0]["test_maps_in_mean"]
     out = [
         f"Every model on the test maps (`results/evaluation/models.csv`), the mean test AUC "
-        f"over {n} maps (`test_maps_in_mean`) with its 95% interval:",
+        f"over {n} maps (`test_maps_in_mean`) with its 95% interval, and minus the selected "
+        "model's, paired (the same resamples of each map's runs score every model):",
         "",
-        "| model (point) | lr, seed | validation AUC | mean test AUC [95%] | real_jacksboro AUC "
+        "| model (point) | lr, seed | validation AUC | mean test AUC [95%] "
+        "| minus selected [95%] | real_jacksboro AUC "
         "| test ECE | calibration (on validation) | parameters | train s |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     trained = [r for r in rows if r["model_name"] != "ensemble"]
     for r in trained:
@@ -80,6 +94,7 @@ def models(results: Path) -> str:
             f"| {r['model']} ({tag}) | {lr}, {_int(r['seed'])} | {_f(r['val_auc'])} "
             f"| {_f(r['test_auc_mean'])} "
             f"[{_f(r['test_auc_mean_lo'])}, {_f(r['test_auc_mean_hi'])}] "
+            f"| {_paired(r)} "
             f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
             f"| {_calibration(r)} "
             f"| {int(float(r['parameters'])):,} | {float(r['train_s']):.0f} |"
@@ -96,6 +111,7 @@ def models(results: Path) -> str:
             f"| {r['model']} (mean probability) | seeds {seeds} | - "
             f"| {_f(r['test_auc_mean'])} "
             f"[{_f(r['test_auc_mean_lo'])}, {_f(r['test_auc_mean_hi'])}] "
+            f"| {_paired(r)} "
             f"| {_f(r.get('auc_real_jacksboro'))} | {_f(r['test_ece_mean'])} "
             "| its members' "
             f"| {sum(int(float(t['parameters'])) for t in members):,} "

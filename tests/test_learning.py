@@ -268,6 +268,49 @@ def test_bootstrap_over_runs_is_wider_than_over_samples_when_runs_are_alike_insi
     assert len(reps["auc"]) == 1000 and m["auc_lo"] < m["auc"] < m["auc_hi"]
 
 
+def test_model_table_pairs_each_models_difference_from_the_selected_on_the_same_resamples():
+    """Two models scored on the same runs of two maps: the difference of their mean test
+    AUCs has an interval from the same resamples, narrower than either model's own, that
+    holds the difference; the selected model's own difference is zero."""
+    from krocktrav.learn import summary
+
+    rng = np.random.default_rng(3)
+    evaluations, boots = [], []
+    for m in ("a", "b"):
+        runs = np.repeat(np.arange(30), 20)
+        y = rng.random(len(runs)) < np.repeat(rng.random(30), 20)
+        base = y + rng.normal(0, 0.8, len(runs)) + np.repeat(rng.normal(0, 0.5, 30), 20)
+        scores = {"sel": base, "other": base + rng.normal(0, 0.3, len(runs))}
+        models = {}
+        for name, sc in scores.items():
+            reps = metrics.bootstrap_replicates(y, sc, runs, metrics.weighted_auc, 500, seed=0)
+            models[name] = {"model": "cnn", "selected": name == "sel", "auc": metrics.auc(y, sc)}
+            models[name] |= {k: 0.5 for k in summary.MEANS if k != "auc"}
+            boots.append(
+                pd.DataFrame(
+                    {
+                        "model": name,
+                        "replicate": np.arange(500),
+                        "auc": reps,
+                        "average_precision": reps,
+                        "map": m,
+                    }
+                )
+            )
+        evaluations.append({"map": m, "single_class": False, "models": models})
+    table = summary.model_table(evaluations, pd.concat(boots), None).set_index("model_name")
+    sel, other = table.loc["sel"], table.loc["other"]
+    diff = other["test_auc_mean_minus_selected"]
+    assert diff == pytest.approx(other["test_auc_mean"] - sel["test_auc_mean"])
+    lo, hi = other["test_auc_mean_minus_selected_lo"], other["test_auc_mean_minus_selected_hi"]
+    assert lo < diff < hi
+    assert (hi - lo) < 0.5 * (sel["test_auc_mean_hi"] - sel["test_auc_mean_lo"])
+    assert (sel["test_auc_mean_minus_selected_lo"], sel["test_auc_mean_minus_selected_hi"]) == (
+        0.0,
+        0.0,
+    )
+
+
 def _patch_dir(root, name, x, y, runs_of=16):
     d = root / "patches" / name
     d.mkdir(parents=True)

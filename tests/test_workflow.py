@@ -151,6 +151,11 @@ def test_evaluation_tables_and_predictions(small_study):
     assert summary["ensemble_members"] == 2
     assert summary["ensemble_test_auc_mean"] == pytest.approx(ens["auc"])
     assert {"val_auc", "test_auc_mean", "test_auc_mean_lo", "test_maps_in_mean"} <= set(table)
+    # Every other model minus the selected one, paired, in the summary (and so in MLflow).
+    for _, r in table[~table["selected"]].iterrows():
+        key = f"test_auc_minus_selected_{r['model_name']}"
+        assert summary[key] == pytest.approx(r["test_auc_mean_minus_selected"], nan_ok=True)
+        assert summary[f"{key}_lo"] <= summary[f"{key}_hi"], key
     curve = pd.read_csv(res / "evaluation/learning_curve.csv")
     assert curve["fraction"].tolist() == [0.3, 1.0]
     assert curve["train_samples"].iloc[0] < curve["train_samples"].iloc[1]
@@ -495,7 +500,8 @@ def test_result_tables_are_written_from_the_study(small_study, tmp_path):
     doc = tmp_path / "doc.md"
     doc.write_text(
         "intro\n<!-- table:maps -->\nstale\n<!-- /table:maps -->\nmiddle\n"
-        "<!-- table:navigation -->\n<!-- /table:navigation -->\nend\n"
+        "<!-- table:navigation -->\n<!-- /table:navigation -->\n"
+        "<!-- table:models -->\n<!-- /table:models -->\nend\n"
     )
     res = subprocess.run(
         [
@@ -516,6 +522,14 @@ def test_result_tables_are_written_from_the_study(small_study, tmp_path):
     assert f"| {row['map']} | {row['runs']} | {row['samples']} |" in text
     plan = json.loads((small_study / "results/small/plan/summary.json").read_text())
     assert f"{plan['pairs']} pairs:" in text and "| network | all |" in text
+    # Every model beside the selected one, minus it with the paired interval.
+    models = pd.read_csv(small_study / "results/small/evaluation/models.csv")
+    other = models[~models["selected"]].iloc[0]
+    d, lo, hi = (other[f"test_auc_mean_minus_selected{k}"] for k in ("", "_lo", "_hi"))
+    assert lo <= d <= hi and "| minus selected [95%] |" in text
+    block = text.split("<!-- table:models -->")[1].split("<!-- /table:models -->")[0]
+    rows = [line for line in block.splitlines() if re.search(r"\d \[[-+]?\d", line)]
+    assert len(rows) == len(models), rows
 
 
 def test_doc_figures_are_written_from_the_study(small_study, tmp_path):

@@ -29,13 +29,32 @@ def _interval(values: np.ndarray) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
+def _mean_replicates(bootstraps, maps: list[dict], name: str, k: str) -> np.ndarray:
+    """Replicate b of the mean over maps: the mean of the maps' replicates b."""
+    if not maps:
+        return np.full(1, np.nan)
+    return np.stack(
+        [
+            bootstraps[(bootstraps["map"] == e["map"]) & (bootstraps["model"] == name)][
+                k
+            ].to_numpy()
+            for e in maps
+        ]
+    ).mean(axis=0)
+
+
 def model_table(evaluations: list[dict], bootstraps, sweep) -> object:
     """One row per model: validation metrics (from its metrics.json) beside test means over
-    the maps with both classes, with intervals, and the number of maps they cover."""
+    the maps with both classes, with intervals, and the number of maps they cover; and the
+    model's mean test AUC minus the selected model's, paired: every model is scored on the
+    same resamples of a map's runs, so replicate b of the difference is the difference of
+    the replicates b (`test_auc_mean_minus_selected`, `_lo`, `_hi`)."""
     import pandas as pd
 
     maps = [e for e in evaluations if not e["single_class"]]
     names = list(evaluations[0]["models"])
+    chosen = [n for n in names if evaluations[0]["models"][n]["selected"]]
+    chosen_reps = _mean_replicates(bootstraps, maps, chosen[0], "auc") if chosen else None
     rows = []
     for name in names:
         per_map = {e["map"]: e["models"][name] for e in evaluations}
@@ -49,20 +68,17 @@ def model_table(evaluations: list[dict], bootstraps, sweep) -> object:
                 continue  # a single model has no spread
             row[f"test_{k}_mean"] = float(np.nanmean(vals)) if len(vals) else float("nan")
         for k in ("auc", "average_precision"):
-            reps = (
-                np.stack(
-                    [
-                        bootstraps[(bootstraps["map"] == e["map"]) & (bootstraps["model"] == name)][
-                            k
-                        ].to_numpy()
-                        for e in maps
-                    ]
+            reps = _mean_replicates(bootstraps, maps, name, k)
+            row[f"test_{k}_mean_lo"], row[f"test_{k}_mean_hi"] = _interval(reps)
+            if k == "auc" and chosen_reps is not None:
+                mine = np.array([per_map[e["map"]]["auc"] for e in maps], float)
+                theirs = np.array([e["models"][chosen[0]]["auc"] for e in maps], float)
+                lo, hi = _interval(reps - chosen_reps)
+                row["test_auc_mean_minus_selected"] = (
+                    float(np.mean(mine - theirs)) if maps else float("nan")
                 )
-                if maps
-                else np.zeros((0, 1))
-            )
-            lo, hi = _interval(reps.mean(axis=0)) if len(maps) else (np.nan, np.nan)
-            row[f"test_{k}_mean_lo"], row[f"test_{k}_mean_hi"] = lo, hi
+                row["test_auc_mean_minus_selected_lo"] = lo
+                row["test_auc_mean_minus_selected_hi"] = hi
         row["test_maps_in_mean"] = len(maps)
         row["test_maps"] = len(evaluations)
         for e in evaluations:
@@ -126,14 +142,31 @@ def run(
         **{
             k: float(sel[k])
             for k in models.columns
-            if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi"))
+            if k.startswith("test_")
+            and k.endswith(("_mean", "_lo", "_hi"))
+            and "minus_selected" not in k
         },
         **ensemble_means(models, evaluations),
+        **paired_differences(models),
         "files": sorted([*files, "learning_curve.png"]),
     }
     write_json(out / "summary.json", summary)
     _log_run(study_json, summary, out)
     return summary
+
+
+def paired_differences(models) -> dict:
+    """Each other model's mean test AUC minus the selected one's, with the paired interval
+    (MLflow metrics of the summary run: `test_auc_minus_selected_<model>[_lo|_hi]`)."""
+    out = {}
+    if "test_auc_mean_minus_selected" not in models:
+        return out
+    for _, r in models[~models["selected"]].iterrows():
+        for k in ("", "_lo", "_hi"):
+            out[f"test_auc_minus_selected_{r['model_name']}{k}"] = float(
+                r[f"test_auc_mean_minus_selected{k}"]
+            )
+    return out
 
 
 def ensemble_means(models, evaluations: list[dict]) -> dict:
@@ -147,7 +180,10 @@ def ensemble_means(models, evaluations: list[dict]) -> dict:
     return {
         f"ensemble_{k}": float(row[k])
         for k in models.columns
-        if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi")) and np.isfinite(row[k])
+        if k.startswith("test_")
+        and k.endswith(("_mean", "_lo", "_hi"))
+        and "minus_selected" not in k  # paired_differences has it
+        and np.isfinite(row[k])
     } | {
         "ensemble_members": int(evaluations[0]["models"][ENSEMBLE]["members"]),
         "ensemble_base": evaluations[0]["models"][ENSEMBLE]["base"],
