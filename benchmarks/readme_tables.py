@@ -60,9 +60,9 @@ def _calibration(r: dict) -> str:
 
 def _paired(r: dict) -> str:
     """The model's mean test AUC minus the selected one's, with its paired interval."""
-    if r["selected"] == "True" or not r.get("test_auc_mean_minus_selected"):
+    if r["selected"] == "True" or not r.get("paired_auc_minus_selected"):
         return "-"  # the selected model itself, or a study from before the column
-    d, lo, hi = (float(r[f"test_auc_mean_minus_selected{k}"]) for k in ("", "_lo", "_hi"))
+    d, lo, hi = (float(r[f"paired_auc_minus_selected{k}"]) for k in ("", "_lo", "_hi"))
     return f"{_signed(d)} [{_signed(lo)}, {_signed(hi)}]"
 
 

@@ -300,12 +300,12 @@ def test_model_table_pairs_each_models_difference_from_the_selected_on_the_same_
         evaluations.append({"map": m, "single_class": False, "models": models})
     table = summary.model_table(evaluations, pd.concat(boots), None).set_index("model_name")
     sel, other = table.loc["sel"], table.loc["other"]
-    diff = other["test_auc_mean_minus_selected"]
+    diff = other["paired_auc_minus_selected"]
     assert diff == pytest.approx(other["test_auc_mean"] - sel["test_auc_mean"])
-    lo, hi = other["test_auc_mean_minus_selected_lo"], other["test_auc_mean_minus_selected_hi"]
+    lo, hi = other["paired_auc_minus_selected_lo"], other["paired_auc_minus_selected_hi"]
     assert lo < diff < hi
     assert (hi - lo) < 0.5 * (sel["test_auc_mean_hi"] - sel["test_auc_mean_lo"])
-    assert (sel["test_auc_mean_minus_selected_lo"], sel["test_auc_mean_minus_selected_hi"]) == (
+    assert (sel["paired_auc_minus_selected_lo"], sel["paired_auc_minus_selected_hi"]) == (
         0.0,
         0.0,
     )

@@ -154,7 +154,7 @@ def test_evaluation_tables_and_predictions(small_study):
     # Every other model minus the selected one, paired, in the summary (and so in MLflow).
     for _, r in table[~table["selected"]].iterrows():
         key = f"test_auc_minus_selected_{r['model_name']}"
-        assert summary[key] == pytest.approx(r["test_auc_mean_minus_selected"], nan_ok=True)
+        assert summary[key] == pytest.approx(r["paired_auc_minus_selected"], nan_ok=True)
         assert summary[f"{key}_lo"] <= summary[f"{key}_hi"], key
     curve = pd.read_csv(res / "evaluation/learning_curve.csv")
     assert curve["fraction"].tolist() == [0.3, 1.0]
@@ -525,7 +525,7 @@ def test_result_tables_are_written_from_the_study(small_study, tmp_path):
     # Every model beside the selected one, minus it with the paired interval.
     models = pd.read_csv(small_study / "results/small/evaluation/models.csv")
     other = models[~models["selected"]].iloc[0]
-    d, lo, hi = (other[f"test_auc_mean_minus_selected{k}"] for k in ("", "_lo", "_hi"))
+    d, lo, hi = (other[f"paired_auc_minus_selected{k}"] for k in ("", "_lo", "_hi"))
     assert lo <= d <= hi and "| minus selected [95%] |" in text
     block = text.split("<!-- table:models -->")[1].split("<!-- /table:models -->")[0]
     rows = [line for line in block.splitlines() if re.search(r"\d \[[-+]?\d", line)]

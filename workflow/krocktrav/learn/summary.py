@@ -19,6 +19,9 @@ from krocktrav.files import atomic_path, read_json, read_parquet, write_json
 MEANS = ("auc", "average_precision", "accuracy", "f1", "ece_before", "ece", "ece_floor")
 # The ensemble's own: its members' mean spread, and how well the spread ranks its errors.
 ENSEMBLE_MEANS = ("spread_mean", "spread_error_auc", "margin_error_auc")
+# models.csv: the mean test AUC minus the selected model's, paired (not a test_ mean: the
+# selected model's headline and the ensemble's means take only those).
+PAIRED = "paired_auc_minus_selected"
 
 
 def _interval(values: np.ndarray) -> tuple[float, float]:
@@ -48,13 +51,15 @@ def model_table(evaluations: list[dict], bootstraps, sweep) -> object:
     the maps with both classes, with intervals, and the number of maps they cover; and the
     model's mean test AUC minus the selected model's, paired: every model is scored on the
     same resamples of a map's runs, so replicate b of the difference is the difference of
-    the replicates b (`test_auc_mean_minus_selected`, `_lo`, `_hi`)."""
+    the replicates b (`paired_auc_minus_selected`, `_lo`, `_hi`)."""
     import pandas as pd
 
     maps = [e for e in evaluations if not e["single_class"]]
     names = list(evaluations[0]["models"])
     chosen = [n for n in names if evaluations[0]["models"][n]["selected"]]
-    chosen_reps = _mean_replicates(bootstraps, maps, chosen[0], "auc") if chosen else None
+    if chosen:
+        chosen_auc = np.array([e["models"][chosen[0]]["auc"] for e in maps], float)
+        chosen_reps = _mean_replicates(bootstraps, maps, chosen[0], "auc")
     rows = []
     for name in names:
         per_map = {e["map"]: e["models"][name] for e in evaluations}
@@ -70,15 +75,11 @@ def model_table(evaluations: list[dict], bootstraps, sweep) -> object:
         for k in ("auc", "average_precision"):
             reps = _mean_replicates(bootstraps, maps, name, k)
             row[f"test_{k}_mean_lo"], row[f"test_{k}_mean_hi"] = _interval(reps)
-            if k == "auc" and chosen_reps is not None:
+            if k == "auc" and chosen:
                 mine = np.array([per_map[e["map"]]["auc"] for e in maps], float)
-                theirs = np.array([e["models"][chosen[0]]["auc"] for e in maps], float)
                 lo, hi = _interval(reps - chosen_reps)
-                row["test_auc_mean_minus_selected"] = (
-                    float(np.mean(mine - theirs)) if maps else float("nan")
-                )
-                row["test_auc_mean_minus_selected_lo"] = lo
-                row["test_auc_mean_minus_selected_hi"] = hi
+                row[PAIRED] = float(np.mean(mine - chosen_auc)) if maps else float("nan")
+                row[f"{PAIRED}_lo"], row[f"{PAIRED}_hi"] = lo, hi
         row["test_maps_in_mean"] = len(maps)
         row["test_maps"] = len(evaluations)
         for e in evaluations:
@@ -142,9 +143,7 @@ def run(
         **{
             k: float(sel[k])
             for k in models.columns
-            if k.startswith("test_")
-            and k.endswith(("_mean", "_lo", "_hi"))
-            and "minus_selected" not in k
+            if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi"))
         },
         **ensemble_means(models, evaluations),
         **paired_differences(models),
@@ -159,13 +158,11 @@ def paired_differences(models) -> dict:
     """Each other model's mean test AUC minus the selected one's, with the paired interval
     (MLflow metrics of the summary run: `test_auc_minus_selected_<model>[_lo|_hi]`)."""
     out = {}
-    if "test_auc_mean_minus_selected" not in models:
+    if PAIRED not in models:
         return out
     for _, r in models[~models["selected"]].iterrows():
         for k in ("", "_lo", "_hi"):
-            out[f"test_auc_minus_selected_{r['model_name']}{k}"] = float(
-                r[f"test_auc_mean_minus_selected{k}"]
-            )
+            out[f"test_auc_minus_selected_{r['model_name']}{k}"] = float(r[f"{PAIRED}{k}"])
     return out
 
 
@@ -180,10 +177,7 @@ def ensemble_means(models, evaluations: list[dict]) -> dict:
     return {
         f"ensemble_{k}": float(row[k])
         for k in models.columns
-        if k.startswith("test_")
-        and k.endswith(("_mean", "_lo", "_hi"))
-        and "minus_selected" not in k  # paired_differences has it
-        and np.isfinite(row[k])
+        if k.startswith("test_") and k.endswith(("_mean", "_lo", "_hi")) and np.isfinite(row[k])
     } | {
         "ensemble_members": int(evaluations[0]["models"][ENSEMBLE]["members"]),
         "ensemble_base": evaluations[0]["models"][ENSEMBLE]["base"],
