@@ -102,39 +102,30 @@ rule truth_maps:
 
 
 # The network's maps of a tuning map by the model held out from the tuning maps
-# (plan.tune.holdout). Only the arrays and sidecar are kept (shadow): the pictures are
-# the travmap rule's, of the maps' model.
-rule holdout_travmap:
+# (plan.tune.holdout): the travmap rule on that model, without the ensemble's spread and
+# out of the report (the tuning maps are training maps).
+use rule travmap as holdout_travmap with:
     input:
         unpack(travmap_map),
         code=code("travmap"),
         model=f"{R}/models/holdout/model.pt",
-        run_info=f"{R}/models/holdout/metrics.json",
-        geometry=f"{R}/dataset/geometry.json",
+        members=[],
+        run_info=[f"{R}/models/holdout/metrics.json"],
+        geometry=[f"{R}/dataset/geometry.json"],
     output:
         headings=f"{R}/plan/tune/{{map}}/holdout_maps/headings.npy",
+        minimum=f"{R}/plan/tune/{{map}}/holdout_maps/min.npy",
+        mean=f"{R}/plan/tune/{{map}}/holdout_maps/mean.npy",
         sidecar=f"{R}/plan/tune/{{map}}/holdout_maps/travmap.json",
+        min_png=f"{R}/plan/tune/{{map}}/holdout_maps/min.png",
+        headings_png=f"{R}/plan/tune/{{map}}/holdout_maps/headings.png",
+        view3d=f"{R}/plan/tune/{{map}}/holdout_maps/view3d.png",
     log:
         f"{R}/logs/holdout_travmap/{{map}}.log",
     benchmark:
         f"{R}/benchmarks/holdout_travmap/{{map}}.tsv"
-    group:
-        "post"
     shadow:
         SHADOW
-    conda:
-        "../../envs/learning.yaml"
-    threads: config["train"]["threads"]
-    resources:
-        mem_mb=3000,
-    params:
-        cfg=cfg_keys({"travmap": ["headings", "stride_px"]}),
-        out_dir=lambda w, output: os.path.dirname(output.sidecar),
-        malloc=TORCH_ENV,
-    shell:
-        "{params.malloc} krocktrav travmap --heightmap {input.heights:q} --model {input.model:q}"
-        " --config {params.cfg} --geometry={input.geometry:q} --run-info={input.run_info:q}"
-        " --threads {threads} --out-dir {params.out_dir:q} > {log:q} 2>&1"
 
 
 # Tuning walks on a training map: every cost variant of plan.tune, every plan walked open
