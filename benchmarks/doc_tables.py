@@ -277,11 +277,16 @@ def _stages(results: Path) -> dict[str, dict]:
     return {r["rule"]: r for r in stage_table(results)}
 
 
+# Imports timed per command for the start-up floor (best of this many; readme_tables.py's
+# --startup-repeats sets it: 1 where only the table's form is checked).
+STARTUP_REPEATS = 3
+
+
 def _startup(results: Path, study_cpu: float | None) -> str:
     from stage_cost import stage_table, startup_table
 
     rows = stage_table(results)
-    st = startup_table(rows, 3)
+    st = startup_table(rows, STARTUP_REPEATS)
     total, cpu = sum(r["cpu_s"] for r in st), sum(r["cpu_s"] for r in rows)
     top = ", ".join(
         f"{r['rule']} {r['cpu_s']:.0f}" for r in sorted(st, key=lambda r: -r["cpu_s"])[:5]

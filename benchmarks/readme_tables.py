@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import doc_tables  # noqa: E402
 from doc_tables import TABLES as DOC_TABLES  # noqa: E402
 from plan_trials import table as navigation_table  # noqa: E402
 
@@ -289,8 +290,15 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--results", default="results")
     p.add_argument("--print", action="store_true", help="print every table instead")
+    p.add_argument(
+        "--startup-repeats",
+        type=int,
+        default=doc_tables.STARTUP_REPEATS,
+        help="imports timed per command for the start-up floor, best of N (default 3)",
+    )
     p.add_argument("files", nargs="*", help="Markdown files with table markers")
     a = p.parse_args()
+    doc_tables.STARTUP_REPEATS = a.startup_repeats
     results = Path(a.results)
     if a.print:
         for name, fn in TABLES.items():

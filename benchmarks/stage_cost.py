@@ -81,10 +81,13 @@ def startup_table(rows: list[dict], n: int) -> list[dict]:
     """Per rule of `stage_table`'s rows, most jobs first: its command, the import CPU
     seconds of one job and times its jobs."""
     commands = rule_commands(Path(__file__).resolve().parents[1] / "workflow/rules")
-    out = []
+    out, per_command = [], {}  # rules that run one command (train: 4 rules) time it once
     for r in sorted(rows, key=lambda r: -r["jobs"]):
         if r["rule"] in commands:
-            per = import_cpu_s(commands[r["rule"]], n)
+            command = commands[r["rule"]]
+            if command not in per_command:
+                per_command[command] = import_cpu_s(command, n)
+            per = per_command[command]
             out.append(
                 {
                     "rule": r["rule"],

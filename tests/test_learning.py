@@ -233,6 +233,8 @@ def test_weighted_average_precision_equals_sklearn_on_repeated_samples():
 
 def test_weighted_auc_equals_sklearn_on_repeated_samples():
     """Weights are repetitions: a weighted AUC equals the AUC of the samples repeated."""
+    from sklearn.metrics import roc_auc_score
+
     rng = np.random.default_rng(3)
     y = rng.random(300) < 0.4
     s = np.round(rng.random(300), 2)  # ties included
@@ -240,7 +242,35 @@ def test_weighted_auc_equals_sklearn_on_repeated_samples():
     got = metrics.weighted_auc(y, s, w)
     for k in range(5):
         rep = np.repeat(np.arange(300), w[k])
-        assert got[k] == pytest.approx(metrics.auc(y[rep], s[rep]), abs=1e-12)
+        assert got[k] == pytest.approx(roc_auc_score(y[rep], s[rep]), abs=1e-12)
+
+
+def test_metrics_equal_sklearn_with_ties_and_say_nan_for_one_class():
+    """The package's own AUC, average precision, curves and confusion counts (numpy only)
+    are scikit-learn's, ties included."""
+    from sklearn import metrics as skm
+
+    rng = np.random.default_rng(5)
+    y = rng.random(400) < 0.35
+    s = np.round(rng.random(400) * 0.6 + 0.4 * y, 2)  # informative, with ties
+    assert metrics.auc(y, s) == pytest.approx(skm.roc_auc_score(y, s), abs=1e-12)
+    ap = metrics.average_precision(y, s)
+    assert ap == pytest.approx(skm.average_precision_score(y, s), abs=1e-12)
+    fpr, tpr = metrics.roc_curve(y, s)
+    sk_fpr, sk_tpr, _ = skm.roc_curve(y, s, drop_intermediate=False)
+    np.testing.assert_allclose(fpr, sk_fpr, atol=1e-12)
+    np.testing.assert_allclose(tpr, sk_tpr, atol=1e-12)
+    rec, prec = metrics.pr_curve(y, s)
+    sk_prec, sk_rec, _ = skm.precision_recall_curve(y, s, drop_intermediate=False)
+    # scikit-learn's runs from the lowest threshold up and ends at (recall 0, precision 1).
+    np.testing.assert_allclose(rec, sk_rec[:-1][::-1], atol=1e-12)
+    np.testing.assert_allclose(prec, sk_prec[:-1][::-1], atol=1e-12)
+    m = metrics.summary(y, s, threshold=0.5)
+    tn, fp, fn, tp = skm.confusion_matrix(y, s > 0.5, labels=[False, True]).ravel()
+    assert (m["tn"], m["fp"], m["fn"], m["tp"]) == (tn, fp, fn, tp)
+    assert m["f1"] == pytest.approx(skm.f1_score(y, s > 0.5))
+    assert np.isnan(metrics.auc(np.ones(5, bool), s[:5]))
+    assert np.isnan(metrics.average_precision(np.zeros(5, bool), s[:5]))
 
 
 def test_bootstrap_over_runs_is_wider_than_over_samples_when_runs_are_alike_inside():

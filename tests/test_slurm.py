@@ -50,7 +50,12 @@ def test_small_study_through_slurm(tmp_path):
 def _study_through_slurm(tmp_path, uri):
     work = copy_project(tmp_path / "project")
     # The one place the tracking URI is set: the config (here an overlay on the small one).
-    (work / "tracking.yaml").write_text(f"mlflow:\n  tracking_uri: {uri}\n")
+    # The sweep's three trainings only: the learning curve and the ensemble member train the
+    # same way and would add two SLURM trainings (~1 min of a 2-core machine).
+    (work / "tracking.yaml").write_text(
+        f"mlflow:\n  tracking_uri: {uri}\n"
+        "train:\n  learning_curve: {fractions: []}\n  ensemble: {members: 1}\n"
+    )
     t0 = time.monotonic()
     # The study up to its evaluation (the maps, Grad-CAM, probe and plan stages run the
     # same way and would only add minutes).

@@ -547,7 +547,7 @@ def test_doc_figures_are_written_from_the_study(small_study, tmp_path):
     results = small_study / "results/small"
     res = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks/readme_tables.py"), "--results", str(results)]
-        + [str(doc)],
+        + ["--startup-repeats", "1", str(doc)],
         capture_output=True,
         text=True,
     )

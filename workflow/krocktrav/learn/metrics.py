@@ -1,4 +1,6 @@
-"""Binary classification metrics: scikit-learn's, plus a bootstrap over runs for intervals.
+"""Binary classification metrics, with scikit-learn's definitions (tests check they agree;
+numpy alone, so that a job that scores does not import scikit-learn and SciPy, ~1.3 CPU-s),
+and a bootstrap over runs for intervals.
 
 Samples of one run (map, seed, episode) are strongly correlated, so intervals come from a
 cluster bootstrap: runs are resampled with replacement, each run bringing all its samples.
@@ -9,39 +11,52 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from sklearn import metrics as skm
 
 
-def _ranking(score, labels: np.ndarray, scores: np.ndarray) -> float:
-    """A scikit-learn ranking score; NaN for a single class (it is undefined there)."""
-    labels = np.asarray(labels).astype(bool)
-    if labels.all() or not labels.any():
-        return float("nan")
-    return float(score(labels, np.asarray(scores, np.float64)))
+def _single_class(labels: np.ndarray) -> bool:
+    return bool(labels.all() or not labels.any())
 
 
 def auc(labels: np.ndarray, scores: np.ndarray) -> float:
     """Area under the ROC curve (tied scores count half); NaN for a single class."""
-    return _ranking(skm.roc_auc_score, labels, scores)
+    labels = np.asarray(labels).astype(bool)
+    if _single_class(labels):
+        return float("nan")
+    return float(weighted_auc(labels, scores, np.ones(len(labels)))[0])
+
+
+def _curve_counts(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """True and false positives above each distinct score, from the highest down (tied
+    scores are one threshold)."""
+    labels = np.asarray(labels).astype(bool)
+    scores = np.asarray(scores, np.float64)
+    order = np.argsort(-scores, kind="stable")
+    s, y = scores[order], labels[order]
+    ends = np.r_[np.flatnonzero(s[1:] != s[:-1]), len(s) - 1]
+    tps = np.cumsum(y)[ends]
+    return tps, ends + 1 - tps
 
 
 def roc_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """False and true positive rates; tied scores are one point of the curve."""
-    fpr, tpr, _ = skm.roc_curve(np.asarray(labels).astype(bool), np.asarray(scores, np.float64))
-    return fpr, tpr
+    """False and true positive rates from (0, 0); tied scores are one point of the curve."""
+    tps, fps = _curve_counts(labels, scores)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.r_[0, fps] / fps[-1], np.r_[0, tps] / tps[-1]
 
 
 def average_precision(labels: np.ndarray, scores: np.ndarray) -> float:
     """Area under the precision-recall curve (step-wise); NaN for a single class."""
-    return _ranking(skm.average_precision_score, labels, scores)
+    labels = np.asarray(labels).astype(bool)
+    if _single_class(labels):
+        return float("nan")
+    return float(weighted_average_precision(labels, scores, np.ones(len(labels)))[0])
 
 
 def pr_curve(labels: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Recall and precision along the decision threshold."""
-    prec, rec, _ = skm.precision_recall_curve(
-        np.asarray(labels).astype(bool), np.asarray(scores, np.float64)
-    )
-    return rec, prec
+    """Recall and precision along the decision threshold, from the highest score down."""
+    tps, fps = _curve_counts(labels, scores)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return tps / tps[-1], tps / (tps + fps)
 
 
 def summary(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5) -> dict[str, float]:
@@ -49,9 +64,8 @@ def summary(labels: np.ndarray, probs: np.ndarray, threshold: float = 0.5) -> di
     from them (accuracy, precision, recall and F1 of the traversable class)."""
     labels = np.asarray(labels).astype(bool)
     pred = np.asarray(probs) > threshold
-    tn, fp, fn, tp = (
-        int(v) for v in skm.confusion_matrix(labels, pred, labels=[False, True]).ravel()
-    )
+    tp, fp = int((pred & labels).sum()), int((pred & ~labels).sum())
+    fn, tn = int((~pred & labels).sum()), int((~pred & ~labels).sum())
     n = max(1, len(labels))
     return {
         "auc": auc(labels, probs),
