@@ -60,19 +60,54 @@ print(json.dumps(mods))
     assert not missing, f"krocktrav {command} imports {sorted(missing)} beyond its rule's code"
 
 
-def test_closure_follows_a_new_import(tmp_path, monkeypatch):
-    """Adding an import to a module adds the imported module to every command using it."""
+def _package_copy(tmp_path: Path) -> Path:
     pkg = tmp_path / "krocktrav"
     for f in (ROOT / "workflow/krocktrav").rglob("*.py"):
         dest = pkg / f.relative_to(ROOT / "workflow/krocktrav")
         dest.parent.mkdir(parents=True, exist_ok=True)
         dest.write_text(f.read_text())
+    return pkg
+
+
+def test_closure_follows_a_new_import(tmp_path, monkeypatch):
+    """Adding an import to a module adds the imported module to every command using it."""
+    pkg = _package_copy(tmp_path)
     poses = pkg / "data/poses.py"
     poses.write_text(poses.read_text() + "\nfrom krocktrav.learn import metrics  # noqa\n")
     monkeypatch.setattr(deps, "ROOT", pkg)
     deps.cache_clear()
     try:
         assert str(pkg / "learn/metrics.py") in deps.command_modules("poses")
+    finally:
+        deps.cache_clear()
+
+
+def test_cached_closures_are_the_parsed_ones_until_a_source_changes(tmp_path, monkeypatch):
+    """The Snakefile's cache of the closures (deps.use_cache) answers what parsing answers,
+    from the file alone while the sources are unchanged, and again after an edit."""
+    pkg = _package_copy(tmp_path)
+    monkeypatch.setattr(deps, "ROOT", pkg)
+    cache = tmp_path / "state/deps.json"
+    try:
+        deps.cache_clear()
+        parsed = {c: deps.command_modules(c) for c in deps.commands()}
+        deps.cache_clear()
+        deps.use_cache(cache)  # computes and writes
+        assert {c: deps.command_modules(c) for c in parsed} == parsed
+        deps.cache_clear()
+        monkeypatch.setattr(deps, "_command_files", None)  # a hit parses nothing
+        deps.use_cache(cache)
+        assert {c: deps.command_modules(c) for c in parsed} == parsed
+        with pytest.raises(KeyError, match="no command 'nope'"):
+            deps.command_modules("nope")
+        monkeypatch.undo()
+        monkeypatch.setattr(deps, "ROOT", pkg)
+        poses = pkg / "data/poses.py"
+        poses.write_text(poses.read_text() + "\nfrom krocktrav.learn import metrics  # noqa\n")
+        deps.cache_clear()
+        deps.use_cache(cache)  # the digest differs: parsed again, and written
+        assert str(pkg / "learn/metrics.py") in deps.command_modules("poses")
+        assert json.loads(cache.read_text())["digest"] == deps.source_digest()
     finally:
         deps.cache_clear()
 

@@ -14,6 +14,10 @@ from __future__ import annotations
 
 import ast
 import functools
+import hashlib
+import json
+import os
+import tempfile
 from pathlib import Path
 
 PACKAGE = "krocktrav"
@@ -115,8 +119,49 @@ def _handlers() -> dict[str, ast.FunctionDef]:
 
 def cache_clear() -> None:
     """Forget what was parsed (after the sources or ROOT changed)."""
+    global _disk
+    _disk = None
     for f in (_file_imports, _closure, _handlers, _command_files):
         f.cache_clear()
+
+
+# command -> its modules (paths relative to ROOT), from use_cache's file; None: parse.
+_disk: dict[str, list[str]] | None = None
+
+
+def source_digest() -> str:
+    """SHA-1 of the package's Python sources (names and bytes): what the closures read."""
+    h = hashlib.sha1()
+    for f in sorted(ROOT.rglob("*.py")):
+        h.update(f"{f.relative_to(ROOT)}\0{f.stat().st_size}\0".encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def use_cache(path: str | Path) -> None:
+    """Answer command_modules from the JSON file `path` while the sources are the ones it
+    was computed from (source_digest), computing and writing it otherwise. Every Snakemake
+    process parses the Snakefile, a shadowed or cluster job's too: reading the package's
+    ~90 files and one JSON costs ~10 ms where parsing them costs ~0.6 CPU-s."""
+    global _disk
+    path, digest = Path(path), source_digest()
+    try:
+        data = json.loads(path.read_text())
+        if data["digest"] == digest:
+            _disk = data["commands"]
+            return
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    rel = {c: [str(Path(f).relative_to(ROOT)) for f in _command_files(c)] for c in commands()}
+    try:  # atomic: processes that parse at once each write a whole file
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+        with os.fdopen(fd, "w") as fh:
+            json.dump({"digest": digest, "commands": rel}, fh)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a read-only folder: parse in every process, as without a cache
+    _disk = rel
 
 
 def commands() -> list[str]:
@@ -126,9 +171,11 @@ def commands() -> list[str]:
 
 def command_modules(command: str) -> list[str]:
     """Sorted paths of every package module that `krocktrav <command>` may run."""
-    handlers = _handlers()
-    if command not in handlers:
-        raise KeyError(f"krocktrav has no command '{command}'; it has {sorted(handlers)}")
+    known = _disk if _disk is not None else _handlers()
+    if command not in known:
+        raise KeyError(f"krocktrav has no command '{command}'; it has {sorted(known)}")
+    if _disk is not None:
+        return [str(ROOT / f) for f in _disk[command]]
     return list(_command_files(command))
 
 

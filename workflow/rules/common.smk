@@ -84,6 +84,11 @@ for _m in PROBE_MAPS:
         )
 
 
+# The closures are computed once per change of the package's sources, not in every
+# Snakemake process (each shadowed or cluster job parses this file again).
+kdeps.use_cache(".snakemake/krocktrav/deps.json")
+
+
 def code(command):
     """The package modules `krocktrav <command>` runs (its import closure, krocktrav.deps):
     as a rule's inputs, editing a stage's code reruns that stage and what follows
@@ -296,7 +301,8 @@ def travmap_geometry(wildcards):
     model (test_set checks every test map's patches against it, and a test map's own
     geometry.json is rewritten whenever its runs change, which would redraw the maps and
     rewalk the navigation for nothing); a test map's own patches for a model from
-    elsewhere; none for an apply map and a model from elsewhere (it brings its geometry)."""
+    elsewhere; none for an apply map and a model from elsewhere (it brings its geometry).
+    """
     if STUDY_MAPS_MODEL:
         return [f"{R}/dataset/geometry.json"]
     if wildcards.map in ROLES["test"]:
