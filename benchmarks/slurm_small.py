@@ -123,11 +123,11 @@ def tracking_server(folder: Path):
         subprocess.run([script, "stop"], env=env, capture_output=True, timeout=60, check=True)
 
 
-def slurm_args(uri_config: str) -> list[str]:
-    """Snakemake's arguments for the small study's evaluation through the SLURM profile
-    (`uri_config`: an overlay that sets mlflow.tracking_uri)."""
+def slurm_args(uri_config: str, target: str = TARGET) -> list[str]:
+    """Snakemake's arguments for `target` of the small study (its evaluation by default)
+    through the SLURM profile (`uri_config`: an overlay that sets mlflow.tracking_uri)."""
     return [
-        TARGET,
+        target,
         "--workflow-profile",
         "profiles/slurm",
         "--executor",

@@ -676,12 +676,11 @@ def _job_counts(stdout: str) -> dict[str, int]:
 def test_plan_rules_in_real_snakemake(tmp_path):
     """The navigation stage on the small config's test map with the terrain-only cost:
     tuning walks on a training map choose its threshold (no simulation campaign, no
-    training; the MLflow store for the child runs), shadowed (every file declared); a
-    change of the replan period reruns the walks, not the pairs or the tuning."""
+    training; the MLflow store for the child runs); a change of the replan period reruns
+    the walks, not the pairs or the tuning. (The small study runs these rules shadowed.)"""
     work = copy_project(tmp_path)
     override = {
         "results": "results/plan",
-        "shadow": "minimal",
         "plan": {
             "methods": ["straight", "terrain", "terrain_open"],
             "pairs_per_map": 1,

@@ -57,16 +57,16 @@ def _study_through_slurm(tmp_path, uri):
         "train:\n  learning_curve: {fractions: []}\n  ensemble: {members: 1}\n"
     )
     t0 = time.monotonic()
-    # The study up to its evaluation (the maps, Grad-CAM, probe and plan stages run the
-    # same way and would only add minutes).
-    rc, out = _run(work, *S.slurm_args("tracking.yaml"))
+    # The study up to its model selection: the campaign, its preparation and the sweep (the
+    # test maps' evaluation, the maps, Grad-CAM, probe and plan stages run in the same
+    # groups and would only add minutes to the suite; benchmarks/slurm_small.py times the
+    # study up to its evaluation).
+    rc, out = _run(work, *S.slurm_args("tracking.yaml", "results/small/models/selected.json"))
     wall = time.monotonic() - t0
     assert rc == 0, out[-6000:]
 
     # Outputs: the same study as the local run.
     results = work / "results/small"
-    evaluation = json.loads((results / "evaluation/small_test.json").read_text())
-    assert 0.0 <= evaluation["auc"] <= 1.0
     selected = json.loads((results / "models/selected.json").read_text())
     for point in (0, 1, 2):
         assert (results / f"models/p{point}/model.pt").stat().st_size > 0
@@ -77,12 +77,7 @@ def _study_through_slurm(tmp_path, uri):
 
     mlflow.set_tracking_uri(uri)
     run = mlflow.get_run(selected["run_id"])
-    (ev,) = mlflow.search_runs(
-        [run.info.experiment_id],
-        output_format="list",
-        filter_string="tags.`krocktrav.role` = 'evaluation'",
-    )
-    assert ev.data.metrics["test_auc"] == pytest.approx(evaluation["auc"], nan_ok=True)
+    assert run.data.metrics["best_val_auc"] == pytest.approx(selected["val_auc"])
     points = mlflow.search_runs(
         [run.info.experiment_id],
         output_format="list",
