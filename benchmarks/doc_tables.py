@@ -282,11 +282,19 @@ def _stages(results: Path) -> dict[str, dict]:
 STARTUP_REPEATS = 3
 
 
-def _startup(results: Path, study_cpu: float | None) -> str:
+def _startup(results: Path, study_cpu: float | None, recorded: list | None = None) -> str:
+    """The start-up floor: the one benchmarks/fresh_clone.sh measured right after the study
+    (`recorded`), else measured now (the machine's speed then may not be the study's)."""
     from stage_cost import stage_table, startup_table
 
     rows = stage_table(results)
-    st = startup_table(rows, STARTUP_REPEATS)
+    st = recorded if recorded is not None else startup_table(rows, STARTUP_REPEATS)
+    when = (
+        "measured right after the study, in its clone"
+        if recorded is not None
+        else "measured when this table was written, not in the study's hour (this machine's "
+        "speed drifts by up to 1.7x: the ratio to the study's CPU is only indicative)"
+    )
     total, cpu = sum(r["cpu_s"] for r in st), sum(r["cpu_s"] for r in rows)
     top = ", ".join(
         f"{r['rule']} {r['cpu_s']:.0f}" for r in sorted(st, key=lambda r: -r["cpu_s"])[:5]
@@ -294,8 +302,8 @@ def _startup(results: Path, study_cpu: float | None) -> str:
     whole = f"{total / study_cpu:.0%} of the study's {study_cpu:,.0f}, " if study_cpu else ""
     return (
         f"a floor of {total:.0f} CPU-s: {whole}{total / cpu:.0%} of the jobs' {cpu:,.0f} "
-        f"(target 10%), measured when this table was written: {top} CPU-s; imports made "
-        "inside the stages' functions come on top"
+        f"(target 10%), {when}: {top} CPU-s; imports made inside the stages' functions "
+        "come on top"
     )
 
 
@@ -383,7 +391,7 @@ def cost(results: Path) -> str:
         (
             "the jobs' start-up (per rule, a process importing what its command's handler "
             "imports, times its jobs: `stage_cost.py`)",
-            _startup(results, study_cpu),
+            _startup(results, study_cpu, f.get("startup")),
         ),
         (
             "campaign",

@@ -28,6 +28,11 @@ after=$(tail -1 "$d/times_after")
 e=$(date +%s)
 args=(--install-s $((m - s)) --study-s $((e - m)) --load-before "$load")
 args+=(--cpu-before "$before" --cpu-after "$after" --snakemake-cpu-s "$(cat "$d/snakemake_cpu")")
+# The jobs' start-up floor at once, while the machine runs as fast as it ran the study (its
+# speed drifts: the same imports cost up to 1.7x more in one hour than in another).
+.venv/bin/python benchmarks/stage_cost.py --results results --startups 3 \
+    --startup-json "$d/startup.json"
+args+=(--startup-json "$d/startup.json")
 if .venv/bin/snakemake --cores all --configfile tests/configs/small.yaml >small.log 2>&1; then
     small_jobs=$(grep -oE '[0-9]+ of [0-9]+ steps \(100%\) done' small.log | tail -1)
     args+=(--small-s $(($(date +%s) - e)) --small-jobs "${small_jobs%% *}")

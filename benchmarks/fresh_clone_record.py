@@ -44,6 +44,7 @@ def main() -> None:
     p.add_argument("--tests-rc", type=int, help="... its exit status")
     p.add_argument("--tests-line", help="... and pytest's summary line")
     p.add_argument("--tests-commit", help="... and the commit it ran (default: the study's)")
+    p.add_argument("--startup-json", help="stage_cost.py's start-up floor, just after the study")
     p.add_argument("--results", default="results")
     p.add_argument("--date", default=datetime.date.today().isoformat())
     a = p.parse_args()
@@ -69,6 +70,8 @@ def main() -> None:
     for key in ("snakemake_cpu_s", "small_s", "small_jobs", "tests_s", "tests_rc"):
         if getattr(a, key) is not None:
             rec[key] = getattr(a, key)
+    if a.startup_json:
+        rec["startup"] = json.loads(Path(a.startup_json).read_text())
     if a.tests_line:
         rec["tests_line"] = a.tests_line.strip("= ")
     if a.tests_s is not None:

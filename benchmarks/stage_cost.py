@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import re
 import subprocess
 import sys
@@ -121,8 +122,15 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--results", default="results")
     p.add_argument("--startups", type=int, default=5)
+    p.add_argument(
+        "--startup-json",
+        help="write only the per-rule start-up floor (best of --startups) to this JSON file",
+    )
     a = p.parse_args()
     rows = stage_table(Path(a.results))
+    if a.startup_json:
+        Path(a.startup_json).write_text(json.dumps(startup_table(rows, a.startups)))
+        return
     print("| rule | jobs | wall s | CPU s | wall s / job | mean load % |")
     print("|---|---|---|---|---|---|")
     for r in rows:
