@@ -16,8 +16,6 @@ import ast
 import functools
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 
 PACKAGE = "krocktrav"
@@ -152,15 +150,14 @@ def use_cache(path: str | Path) -> None:
             return
     except (OSError, ValueError, KeyError, TypeError):
         pass
+    from krocktrav.errors import WriteError
+    from krocktrav.files import write_json  # numpy: only when (re)writing
+
     rel = {c: [str(Path(f).relative_to(ROOT)) for f in _command_files(c)] for c in commands()}
-    try:  # atomic: processes that parse at once each write a whole file
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-        with os.fdopen(fd, "w") as fh:
-            json.dump({"digest": digest, "commands": rel}, fh)
-        os.replace(tmp, path)
-    except OSError:
-        pass  # a read-only folder: parse in every process, as without a cache
+    try:
+        write_json(path, {"digest": digest, "commands": rel})
+    except WriteError:
+        pass  # a read-only folder, or another process writing it: this one goes on parsed
     _disk = rel
 
 
