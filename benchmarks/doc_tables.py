@@ -31,6 +31,7 @@ import label_figures as lf
 import numpy as np
 
 from krocktrav.data.advancement import tilt
+from krocktrav.learn.sizing import runs_for
 
 TARGET_HALF_WIDTH = 0.03
 TILTED_RAD = 0.3
@@ -157,7 +158,7 @@ def test_sets(results: Path) -> str:
     for r in rows:
         lo, hi, runs = float(r["auc_lo"]), float(r["auc_hi"]), int(r["runs"])
         half = (hi - lo) / 2
-        need.append(max(runs, math.ceil(runs * (half / TARGET_HALF_WIDTH) ** 2)))
+        need.append(runs_for(runs, half, TARGET_HALF_WIDTH))
         out.append(
             f"| {r['map']} | {runs} | {float(r['auc']):.3f} [{lo:.3f}, {hi:.3f}] "
             f"| +-{half:.3f} | {need[-1]} |"

@@ -28,6 +28,7 @@ import pandas as pd
 
 from krocktrav.data.advancement import advancement, heading, tilt
 from krocktrav.learn.metrics import bootstrap_interval, run_ids, weighted_auc
+from krocktrav.learn.sizing import runs_for
 
 STRIDE_S = 1.25
 TARGET_HALF_WIDTH = 0.03
@@ -243,7 +244,7 @@ def main() -> None:
         lo, hi = bootstrap_interval(y, p, runs)
         half = (hi - lo) / 2
         n_runs = len(set(runs))
-        need = math.ceil(n_runs * (half / TARGET_HALF_WIDTH) ** 2) if np.isfinite(half) else None
+        need = runs_for(n_runs, half, TARGET_HALF_WIDTH) if np.isfinite(half) else None
         err = (p > 0.5) != y
         edge = ps.samples["outside_fraction"].to_numpy() > 0
         line = (

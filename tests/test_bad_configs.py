@@ -85,6 +85,8 @@ BAD = [
     ("simulation.seeds", [0, 0], "simulation.seeds"),
     ("simulation.calibration_seeds", [2, 2], "simulation.calibration_seeds"),
     ("simulation.test_seeds", [1, 1], "simulation.test_seeds"),
+    ("simulation.test_seeds", {"small_test": [1, 1]}, "simulation.test_seeds.small_test"),
+    ("simulation.test_seeds", {"small_test": []}, "simulation.test_seeds.small_test"),
     # Results that are the project, above it, or in a source folder.
     ("results", ".", "results"),
     ("results", "..", "results"),
@@ -145,6 +147,20 @@ def test_snakemake_refuses_bad_configs_at_parse_time(tmp_path):
         assert f"key '{key}'" in out, (path, out[-2000:])
         assert "invalid configuration" in out and "Job stats" not in out, out[-2000:]
     assert not (work / "results").exists() and not (tmp_path.parent / "results").exists()
+
+
+def test_test_seeds_of_a_map_that_is_not_a_test_map_are_refused(tmp_path):
+    """A mapping simulation.test_seeds names test maps: a training map, or a typo, would
+    leave the test map it meant at its default runs without a word."""
+    work = copy_project(tmp_path)
+    for name in ("small_bumps", "small_tset"):
+        (work / "bad.yaml").write_text(
+            yaml.safe_dump(broken("simulation.test_seeds", {"small_test": [0], name: [0, 1]}))
+        )
+        res = snakemake(work, "-n", "--cores", "1", "--configfile", "bad.yaml")
+        out = res.stdout + res.stderr
+        assert res.returncode != 0 and "Job stats" not in out, out[-2000:]
+        assert f"key 'simulation.test_seeds.{name}': '{name}' is not a test map" in out, out
 
 
 def test_nested_command_line_numbers_are_numbers(tmp_path):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -303,6 +305,57 @@ def test_more_test_seeds_simulate_only_the_test_maps(rerun_copy):
     # The maps read the model and the terrain, not the runs: no map is redrawn and no
     # navigation walked again (a test map's geometry.json is rewritten with its patches).
     assert not {"travmap", "navigate", "plan_tune_walks"} & set(planned), planned
+
+
+def test_sized_test_sets_add_the_jobs_each_test_map_needs(rerun_copy):
+    """`krocktrav size-test-sets` writes the overlay whose test seeds narrow each test
+    map's AUC interval to a half width: from the study's own interval, half of it needs
+    four times the runs; a dry run with the overlay plans those simulations and what
+    reads them, nothing else."""
+    summary = rerun_copy / "results/small/evaluation/summary.csv"
+    row = pd.read_csv(summary).set_index("map").loc["small_test"]
+    half = (row["auc_hi"] - row["auc_lo"]) / 2
+    assert 0 < half < 0.5, row
+    exe = [sys.executable, "-m", "krocktrav", "size-test-sets", "--summary", str(summary)]
+    args = ["--config", SMALL, "--half-width", str(half / 2), "--out", "sized.yaml"]
+    res = subprocess.run(exe + args, cwd=rerun_copy, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    overlay = yaml.safe_load((rerun_copy / "sized.yaml").read_text())
+    seeds = overlay["simulation"]["test_seeds"]["small_test"]
+    assert seeds[:3] == [0, 1, 2] and len(seeds) == 12, seeds  # its 3 jobs kept, x 4
+    res = snakemake(rerun_copy, "-n", "--cores", "2", "--configfile", SMALL, "sized.yaml")
+    assert res.returncode == 0, res.stderr[-3000:]
+    planned = _planned(res.stdout + res.stderr)
+    assert planned["simulate"] == 9 and planned["poses"] == 9, planned
+    assert planned["evaluate"] == 1 and planned["test_set"] == 1, planned
+    assert not {"train", "select", "travmap", "navigate", "plan_tune_walks"} & set(planned)
+
+
+def test_the_sized_test_sets_table_counts_the_jobs_the_overlay_ran(small_study, tmp_path):
+    """benchmarks/sized_test_sets.py compares a study's results before and after an
+    overlay: a benchmark file the overlay rewrote (or wrote) is one of its jobs, an
+    unchanged one is not."""
+    from conftest import ROOT
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import sized_test_sets as test_sets
+
+    base = small_study / "results/small"
+    sized = tmp_path / "sized"
+    for part in ("evaluation", "benchmarks"):
+        shutil.copytree(base / part, sized / part)
+    assert "0 jobs, 0 CPU-s" in test_sets.table(base, sized)
+    sim = sorted((sized / "benchmarks/simulate").rglob("*.tsv"))[0]
+    lines = sim.read_text().splitlines()
+    cols = lines[0].split("\t")
+    rec = lines[1].split("\t")
+    rec[cols.index("cpu_time")] = "12.5"
+    sim.write_text("\n".join([lines[0], "\t".join(rec)]) + "\n")
+    shutil.copy(sim, sim.with_name("seed99.tsv"))
+    text = test_sets.table(base, sized)
+    assert "2 jobs, 25 CPU-s: simulate 2 (25)." in text, text
+    row = pd.read_csv(base / "evaluation/summary.csv").iloc[0]
+    assert f"| {row['map']} | {row['runs']} | {row['auc']:.3f} [" in text, text
 
 
 def test_more_calibration_seeds_rerun_calibration_not_the_campaign(rerun_copy):

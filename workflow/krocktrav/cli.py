@@ -210,6 +210,17 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--study", required=True)
     s.add_argument("--out-dir", required=True, help="the evaluation folder")
 
+    s = cmd(
+        "size-test-sets",
+        commands.size_test_sets,
+        "write the overlay whose test seeds narrow each test map's AUC interval to a width",
+    )
+    s.add_argument("--summary", required=True, help="a study's evaluation/summary.csv")
+    s.add_argument("--config", nargs="+", required=True, help="the config files the study ran with")
+    s.add_argument("--half-width", type=float, default=0.03, help="target (default 0.03)")
+    s.add_argument("--margin", type=float, default=1.0, help="runs x this (at least 1)")
+    s.add_argument("--out", required=True, help="the overlay (YAML) to write")
+
     s = cmd("travmap", commands.travmap, "oriented traversability maps of a heightmap by a model")
     s.add_argument("dem", nargs="?", help="a GeoTIFF DEM (.tif) or terrain/<map>.npy")
     s.add_argument("--heightmap", help="terrain/<map>.npy (with its .json) or a GeoTIFF DEM")

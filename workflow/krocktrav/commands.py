@@ -200,6 +200,14 @@ def evaluation_summary(a):
     summary.run(a.evaluations, a.bootstraps, a.selected, a.metrics, a.study, a.out_dir)
 
 
+def size_test_sets(a):
+    from krocktrav.learn import sizing
+
+    sized = sizing.run(a.summary, a.config, a.out, a.half_width, a.margin)
+    jobs = sum(len(v["seeds"]) for v in sized.values())
+    print(f"{a.out}: {jobs} simulation jobs on {len(sized)} test maps")
+
+
 def travmap(a):
     from krocktrav import config
     from krocktrav.errors import KrockError

@@ -202,9 +202,14 @@ def _cross_checks(config: dict, root: Path) -> list[str]:
                 f"key 'simulation.settle_s': {sim['settle_s']} s is not shorter than "
                 f"simulation.episode_s ({sim['episode_s']} s): the robot would never walk"
             )
-        for key in ("seeds", "calibration_seeds", "test_seeds"):
-            if sim[key] is not None and len(set(sim[key])) != len(sim[key]):
-                out.append(f"key 'simulation.{key}': {sim[key]} repeats a seed")
+        lists = {k: sim[k] for k in ("seeds", "calibration_seeds")}
+        if isinstance(sim["test_seeds"], dict):
+            lists |= {f"test_seeds.{m}": v for m, v in sim["test_seeds"].items()}
+        elif sim["test_seeds"] is not None:
+            lists["test_seeds"] = sim["test_seeds"]
+        for key, seeds in lists.items():
+            if len(set(seeds)) != len(seeds):
+                out.append(f"key 'simulation.{key}': {seeds} repeats a seed")
     second = config.get("second_round")
     if sim and second and (both := sorted(set(second["seeds"]) & set(sim["seeds"]))):
         out.append(
@@ -314,6 +319,28 @@ def typed_overrides(config: dict, overrides: dict) -> dict:
     return walk(overrides, config, [])
 
 
+def test_seeds(sim: dict, map_name: str) -> list[int]:
+    """A test map's simulation seeds (one job each): `simulation.test_seeds`, a list for
+    every test map or a mapping with the map's own list, else `simulation.seeds`."""
+    given = sim["test_seeds"]
+    if isinstance(given, dict):
+        return given.get(map_name, sim["seeds"])
+    return sim["seeds"] if given is None else given
+
+
+def test_seeds_problems(sim: dict, test_maps: list[str]) -> list[str]:
+    """A mapping `simulation.test_seeds` may name test maps only (a typo would otherwise
+    leave that map at its default runs without a word)."""
+    given = sim["test_seeds"]
+    if not isinstance(given, dict):
+        return []
+    return [
+        f"key 'simulation.test_seeds.{m}': '{m}' is not a test map "
+        f"(maps.test matches {', '.join(test_maps)})"
+        for m in sorted(set(given) - set(test_maps))
+    ]
+
+
 def load(path: str | os.PathLike) -> dict:
     """A config from a YAML file, or from a JSON object of some sections (from a rule)."""
     if isinstance(path, str) and path.lstrip().startswith("{"):
@@ -322,14 +349,32 @@ def load(path: str | os.PathLike) -> dict:
         except json.JSONDecodeError as e:
             raise ConfigError(f"--config: not a valid JSON object: {e}") from e
         return validate(raw, "--config", partial=True)
-    path = Path(path)
+    return validate(_read_yaml(Path(path)), str(path))
+
+
+def _read_yaml(path: Path) -> dict:
     if not path.exists():
         raise ConfigError(f"{path}: config file does not exist")
     try:
-        raw = yaml.load(path.read_text(), Loader=YAML_LOADER) or {}
+        return yaml.load(path.read_text(), Loader=YAML_LOADER) or {}
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML: {e}") from e
-    return validate(raw, str(path))
+
+
+def load_files(paths: list[str | os.PathLike]) -> dict:
+    """The config of `snakemake --configfile a b ...`: each file updates the ones before
+    it, mappings merged key by key as Snakemake merges them; then validated."""
+
+    def update(base: Any, new: dict) -> dict:
+        base = dict(base) if isinstance(base, dict) else {}
+        for k, v in new.items():
+            base[k] = update(base.get(k), v) if isinstance(v, dict) else v
+        return base
+
+    raw: dict = {}
+    for p in paths:
+        raw = update(raw, _read_yaml(Path(p)))
+    return validate(raw, " + ".join(map(str, paths)))
 
 
 # Training keys that are not hyperparameters of a model.

@@ -60,6 +60,8 @@ for _role in ("train", "test"):
             f"config: key 'maps.{_role}': {config['maps'][_role]} match no map "
             f"in {config['maps_dir']}/"
         )
+for _problem in kconfig.test_seeds_problems(config["simulation"], ROLES["test"]):
+    raise WorkflowError(f"config: {_problem}")
 # Maps that only get traversability maps: each pattern must match (a typo is an error).
 for _glob in config["maps"]["apply"]:
     if not kdataset.match(list(MAPS), [_glob]):
@@ -155,8 +157,8 @@ def first_round_seeds(map_name):
     sim = config["simulation"]
     if map_name == CAL:
         return sim["calibration_seeds"]
-    if map_name in ROLES["test"] and sim["test_seeds"] is not None:
-        return sim["test_seeds"]
+    if map_name in ROLES["test"]:
+        return kconfig.test_seeds(sim, map_name)
     return sim["seeds"]
 
 

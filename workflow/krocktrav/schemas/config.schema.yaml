@@ -76,16 +76,25 @@ properties:
         uniqueItems: true
         default: [0]
       test_seeds:
-        type: [array, "null"]
+        type: [array, object, "null"]
         items: {type: integer, minimum: 0, maximum: 4294967295}
         minItems: 1
         maxItems: 1000
         uniqueItems: true
+        additionalProperties:
+          type: array
+          items: {type: integer, minimum: 0, maximum: 4294967295}
+          minItems: 1
+          maxItems: 1000
+          uniqueItems: true
         default: null
         description: >
-          seeds of the test maps (one job each); null = the same as seeds. Test maps need
-          more runs than training maps: a test AUC's 95% bootstrap interval over runs
-          narrows as 1 / sqrt(runs) (docs/patches.md, "Test sets sized to rank")
+          seeds of the test maps (one job each): a list for every test map, or a mapping
+          from test map name to its list (a test map it does not name has seeds); null =
+          the same as seeds. Test maps need more runs than training maps: a test AUC's 95%
+          bootstrap interval over runs narrows as 1 / sqrt(runs); `krocktrav
+          size-test-sets` writes the mapping that sizes each map's interval (docs/patches.md,
+          "Test sets sized to rank")
       episodes_per_job: {type: integer, minimum: 1, maximum: 10000, default: 10, description: "at most 10000: a job of 1e4 10 s episodes is already hours of simulation"}
       episode_s: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 10.0, description: "simulated seconds per episode (at most an hour: the log of one episode grows with it)"}
       pose_rate_hz: {type: number, minimum: 1, maximum: 240, default: 50, description: "poses logged per simulated second: at least 1 (a window needs poses), at most the 240 Hz physics step"}
