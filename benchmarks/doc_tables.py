@@ -31,7 +31,7 @@ import label_figures as lf
 import numpy as np
 
 from krocktrav.data.advancement import tilt
-from krocktrav.learn.sizing import runs_for
+from krocktrav.learn.sizing import half_width, runs_for
 
 TARGET_HALF_WIDTH = 0.03
 TILTED_RAD = 0.3
@@ -145,7 +145,7 @@ def spawns(results: Path) -> str:
 
 
 def test_sets(results: Path) -> str:
-    rows = [r for r in _csv(results / "evaluation/summary.csv") if r["single_class"] != "True"]
+    rows = [r for r in _csv(results / "evaluation/summary.csv") if half_width(r) is not None]
     out = [
         f"On this study, the selected model (`evaluation/summary.csv`; runs for "
         f"+-{TARGET_HALF_WIDTH}: the runs x (half width / {TARGET_HALF_WIDTH})^2, as the "
@@ -157,7 +157,7 @@ def test_sets(results: Path) -> str:
     need = []
     for r in rows:
         lo, hi, runs = float(r["auc_lo"]), float(r["auc_hi"]), int(r["runs"])
-        half = (hi - lo) / 2
+        half = half_width(r)
         need.append(runs_for(runs, half, TARGET_HALF_WIDTH))
         out.append(
             f"| {r['map']} | {runs} | {float(r['auc']):.3f} [{lo:.3f}, {hi:.3f}] "

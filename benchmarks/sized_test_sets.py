@@ -21,7 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from readme_tables import put_file  # noqa: E402
 
-from krocktrav.learn.sizing import read_summary  # noqa: E402
+from krocktrav.learn.sizing import half_width, read_summary  # noqa: E402
 
 
 def _maps(results: Path) -> dict[str, dict]:
@@ -29,10 +29,10 @@ def _maps(results: Path) -> dict[str, dict]:
 
 
 def _auc(r: dict) -> tuple[str, float | None]:
-    if r["single_class"] == "True" or not r["auc_lo"]:
+    half = half_width(r)
+    if half is None:
         return "one class", None
-    lo, hi = float(r["auc_lo"]), float(r["auc_hi"])
-    return f"{float(r['auc']):.3f} [{lo:.3f}, {hi:.3f}]", (hi - lo) / 2
+    return f"{float(r['auc']):.3f} [{float(r['auc_lo']):.3f}, {float(r['auc_hi']):.3f}]", half
 
 
 def overlay_jobs(base: Path, sized: Path) -> dict[str, tuple[int, float]]:

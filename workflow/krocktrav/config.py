@@ -202,14 +202,6 @@ def _cross_checks(config: dict, root: Path) -> list[str]:
                 f"key 'simulation.settle_s': {sim['settle_s']} s is not shorter than "
                 f"simulation.episode_s ({sim['episode_s']} s): the robot would never walk"
             )
-        lists = {k: sim[k] for k in ("seeds", "calibration_seeds")}
-        if isinstance(sim["test_seeds"], dict):
-            lists |= {f"test_seeds.{m}": v for m, v in sim["test_seeds"].items()}
-        elif sim["test_seeds"] is not None:
-            lists["test_seeds"] = sim["test_seeds"]
-        for key, seeds in lists.items():
-            if len(set(seeds)) != len(seeds):
-                out.append(f"key 'simulation.{key}': {seeds} repeats a seed")
     second = config.get("second_round")
     if sim and second and (both := sorted(set(second["seeds"]) & set(sim["seeds"]))):
         out.append(

@@ -42,6 +42,14 @@ def jobs_for(jobs: int, half_width: float, target: float, margin: float = 1.0) -
     return max(jobs, math.ceil(jobs * margin * (half_width / target) ** 2 - 1e-9))
 
 
+def half_width(row: dict) -> float | None:
+    """A summary row's AUC half width (half its 95 % interval); None for a map holding one
+    class (no AUC)."""
+    if row["single_class"] == "True" or not row["auc_lo"]:
+        return None
+    return (float(row["auc_hi"]) - float(row["auc_lo"])) / 2
+
+
 def _more_seeds(seeds: list[int], n: int) -> list[int]:
     """`seeds` and the smallest unused ones after them, n in all (the old runs are kept)."""
     out, used, s = list(seeds), set(seeds), 0
@@ -71,10 +79,10 @@ def sized_seeds(rows: list[dict], sim: dict, target: float, margin: float = 1.0)
     out = {}
     for r in rows:
         seeds = kconfig.test_seeds(sim, r["map"])
-        if r["single_class"] == "True" or not r["auc_lo"]:
+        half = half_width(r)
+        if half is None:
             out[r["map"]] = {"seeds": list(seeds), "half_width": None}
             continue
-        half = (float(r["auc_hi"]) - float(r["auc_lo"])) / 2
         n = jobs_for(len(seeds), half, target, margin)
         out[r["map"]] = {"seeds": _more_seeds(seeds, n), "half_width": half, "runs": int(r["runs"])}
     return out
@@ -103,8 +111,8 @@ def run(summary: str, configs: list[str], out: str, target: float, margin: float
     """`krocktrav size-test-sets`: write the overlay; return the sizing per map."""
     sim = kconfig.load_files(configs)["simulation"]
     sized = sized_seeds(read_summary(summary), sim, target, margin)
+    files = [c for c in configs if Path(c).resolve() != Path(out).resolve()] + [out]
+    use = f"snakemake --cores all --configfile {' '.join(files)}"
     with atomic_path(out) as tmp:
-        files = [c for c in configs if Path(c).resolve() != Path(out).resolve()] + [out]
-        use = f"snakemake --cores all --configfile {' '.join(files)}"
         Path(tmp).write_text(overlay(sized, summary, target, margin, use))
     return sized
