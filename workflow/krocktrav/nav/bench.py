@@ -6,7 +6,9 @@ and last `clear_m` of the line between them on ground whose terrain-only probabi
 at least `easy_above` (room to turn: the gait cannot turn in place), the straight line
 between them crossing ground below `hard_below` (so going straight is a real risk). The
 start heading faces the goal, for every method. Hard ground is judged from geometry
-(nav.terrain_cost), never from the network, so the pairs do not favour the model.
+(nav.terrain_cost), never from the network, so the pairs do not favour the model; and
+the starts need only not be hard (easy_above = hard_below by default), so that the pairs
+do not favour the geometry either, by leaving out the maps where it is wrong.
 
 Feasibility reference: a pair is `feasible` when any walk of the benchmark reached its
 goal (any method, refused plans walked for the record included): a walk is a proof. It

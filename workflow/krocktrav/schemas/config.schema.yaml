@@ -491,8 +491,8 @@ properties:
         type: number
         minimum: 0
         maximum: 1
-        default: 0.9
-        description: the first and last clear_m of a pair's straight line lie on ground whose terrain-only probability is at least this
+        default: 0.5
+        description: "the first and last clear_m of a pair's straight line lie on ground whose terrain-only probability is at least this (0.5 = hard_below: ground the geometry does not call hard). At 0.9 the terrain cost's own confidence picked the starts and goals, and the maps where that cost is most wrong (ramps, slopes) got no pairs, nor train_rocks_01 tuning pairs: 0.5 is the largest of 0.9, 0.7, 0.5 that gives every tuning map its pairs"
       clear_m: {type: number, minimum: 0, maximum: 100, default: 1.0, description: "length of easy ground after the start and before the goal along the line (room to turn: the gait cannot turn in place)"}
       stride_px:
         type: integer
