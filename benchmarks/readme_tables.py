@@ -6,6 +6,7 @@ in them is typed by hand.
 
     python benchmarks/readme_tables.py --results results README.md docs/*.md
     python benchmarks/readme_tables.py --results results --print    # to the terminal
+    python benchmarks/readme_tables.py --results results --figures docs/img README.md docs/*.md
 
 Tables: `models` (every model on the test maps, results/evaluation/models.csv with the
 sweep's validation), `maps` (the selected model per test map, evaluation/summary.csv,
@@ -14,6 +15,9 @@ with the oracle's AUC beside), `oracle` (the simulator's ceiling, oracle/summary
 (models/selected.json), `navigation` (plan/summary.json over all maps, and
 the paired differences), `navigation_maps` (the same per map), and the docs' figures of
 `doc_tables.py` (footprint, steady, heading, spawns, test_sets, onepass).
+
+`--figures DIR` copies the study's figures that README.md and the docs show (FIGURES)
+into DIR, each written atomically, and names any the study does not have.
 """
 
 from __future__ import annotations
@@ -22,7 +26,9 @@ import argparse
 import csv
 import json
 import math
+import os
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -281,6 +287,33 @@ def put_file(path: str | Path, name: str, block: str) -> None:
     path.write_text(text)
 
 
+# docs/img/<name>: the study's file it is a copy of (relative to the results folder).
+FIGURES = {
+    "travmap_real_jacksboro.png": "travmap/real_jacksboro/min.png",
+    "gradcam.png": "figures/explain/confident_not_traversable.png",
+    "probe_agreement.png": "figures/probe/agreement.png",
+    "plan_paths.png": "plan/eval_walls_01/paths.png",
+    "plan_reliability.png": "plan/reliability.png",
+    "plan_walk.gif": "plan/walk.gif",
+}
+
+
+def copy_figures(results: Path, out: Path) -> tuple[list[str], list[str]]:
+    """Copy FIGURES from `results` into `out`; the names copied and the sources missing."""
+    out.mkdir(parents=True, exist_ok=True)
+    copied, missing = [], []
+    for name, rel in FIGURES.items():
+        src = results / rel
+        if not src.is_file():
+            missing.append(str(src))
+            continue
+        tmp = out / f".{name}.tmp"
+        shutil.copyfile(src, tmp)
+        os.replace(tmp, out / name)
+        copied.append(name)
+    return copied, missing
+
+
 def fill(text: str, results: Path) -> tuple[str, list[str]]:
     names = {m.group(1) for m in MARKED.finditer(text)} & TABLES.keys()
     return put(text, {name: TABLES[name](results) for name in names})
@@ -296,6 +329,7 @@ def main() -> None:
         default=doc_tables.STARTUP_REPEATS,
         help="imports timed per command for the start-up floor, best of N (default 3)",
     )
+    p.add_argument("--figures", help="copy the study's figures (FIGURES) into this folder")
     p.add_argument("files", nargs="*", help="Markdown files with table markers")
     a = p.parse_args()
     doc_tables.STARTUP_REPEATS = a.startup_repeats
@@ -309,6 +343,11 @@ def main() -> None:
         new, done = fill(path.read_text(), results)
         path.write_text(new)
         print(f"{f}: {', '.join(done) or 'no table markers'}")
+    if a.figures:
+        copied, missing = copy_figures(results, Path(a.figures))
+        print(f"{a.figures}: {', '.join(copied) or 'no figures'}")
+        for m in missing:
+            print(f"{m}: missing, not copied", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -562,6 +562,8 @@ def test_result_tables_are_written_from_the_study(small_study, tmp_path):
             str(ROOT / "benchmarks/readme_tables.py"),
             "--results",
             str(small_study / "results/small"),
+            "--figures",
+            str(tmp_path / "img"),
             str(doc),
         ],
         capture_output=True,
@@ -570,6 +572,17 @@ def test_result_tables_are_written_from_the_study(small_study, tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     text = doc.read_text()
     assert "stale" not in text and text.startswith("intro\n") and text.endswith("end\n")
+    # The docs' figures are byte copies of the study's; one it lacks is named, not copied.
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from readme_tables import FIGURES
+
+    for name, rel in FIGURES.items():
+        src, dst = small_study / "results/small" / rel, tmp_path / "img" / name
+        if src.is_file():
+            assert dst.read_bytes() == src.read_bytes(), name
+        else:
+            assert not dst.exists() and f"{src}: missing, not copied" in res.stderr, name
+    assert any((tmp_path / "img" / n).exists() for n in FIGURES), res.stdout
     summary = pd.read_csv(small_study / "results/small/evaluation/summary.csv")
     row = summary.iloc[0]
     assert f"| {row['map']} | {row['runs']} | {row['samples']} |" in text
