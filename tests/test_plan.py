@@ -359,6 +359,39 @@ def test_terrain_only_probability_follows_the_measured_limits():
     assert np.array_equal(om.probs[3], p[::5, ::5], equal_nan=True)
 
 
+def test_plans_keep_inside_where_a_walk_may_go():
+    """The terrain cost is known to half its footprint from the map's edge, so its plans
+    could run closer to the edge than a walk may go (simulation.edge_margin_m: left_map).
+    Cut to that margin, the maps take no plan there; the clearance keeps plans
+    clearance_m further in."""
+    hm = _flat_map(nx=301, ny=201)  # 6 x 4 m, origin (-1, -2)
+    cfg = _cfg()
+    pc, margin = cfg["plan"], cfg["simulation"]["edge_margin_m"]
+    maps = terrain_maps(hm, pc["terrain"], stride_px=5, headings=16)
+    cut = planner.inside_walk(maps, hm.bounds, margin)
+    xmin, xmax, ymin, ymax = hm.bounds
+    assert np.isnan(cut.probs[:, 0]).all() and np.isnan(cut.probs[:, :, -1]).all()
+    assert np.array_equal(cut.probs[:, 20, 20], maps.probs[:, 20, 20])  # inside: as it was
+    assert planner.inside_walk(None, hm.bounds, margin) is None
+
+    def plan(m, y):
+        return plan_path(build_lattice(m, pc), (0.0, ymin + y, 0.0), (4.0, ymin + y), pc)
+
+    def closest_to_edge(res):
+        w = np.array(res.waypoints)
+        return np.minimum.reduce(
+            [w[:, 0] - xmin, xmax - w[:, 0], w[:, 1] - ymin, ymax - w[:, 1]]
+        ).min()
+
+    near = plan(maps, 0.55)  # uncut: a path 0.55 m from the edge, a walk's end nearby
+    assert near.status == "path" and closest_to_edge(near) < margin + pc["clearance_m"]
+    refused = plan(cut, 0.55)
+    assert refused.status == "no path" and "unknown" in refused.reason
+    inside = plan(cut, 0.8)
+    assert inside.status == "path"
+    assert closest_to_edge(inside) >= margin + pc["clearance_m"] - maps.spacing_m
+
+
 def test_the_plan_walks_through_the_gap_where_the_line_stops(gap_world):
     """The loop closed in real physics: the planned path reaches the goal; the straight
     line runs into the 40 cm wall."""

@@ -13,7 +13,7 @@ The maps come through `krocktrav.use.oriented_maps`, the one reader of their fil
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -142,6 +142,20 @@ def method_maps(command: str, method: str, npy: str | None, sidecar: str | None)
     if npy is None or sidecar is None:
         raise DataError(f"{command}: method '{method}' needs --maps and --maps-info")
     return kind, oriented_maps.load(npy, sidecar)
+
+
+def inside_walk(maps: OrientedMaps | None, bounds: tuple, margin_m: float):
+    """The maps with every grid point closer than `margin_m` to the map's `bounds`
+    (xmin, xmax, ymin, ymax) unknown. A walk ends there (`left_map`,
+    simulation.edge_margin_m), so no method may plan there: the terrain cost is known to
+    half its footprint from the edge, the network's maps only where the patch fits, and
+    without this the terrain cost's plans ran along the edge and off the map."""
+    if maps is None:
+        return None
+    xmin, xmax, ymin, ymax = bounds
+    x, y = np.meshgrid(maps.xs, maps.ys)
+    near = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y]) < margin_m
+    return replace(maps, probs=np.where(near[None], np.nan, maps.probs)) if near.any() else maps
 
 
 def planner_for(cfg: dict, kind: str | None, maps: OrientedMaps | None, tuning: dict | None):
