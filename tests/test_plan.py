@@ -368,20 +368,19 @@ def test_plans_keep_inside_where_a_walk_may_go():
     cfg = _cfg()
     pc, margin = cfg["plan"], cfg["simulation"]["edge_margin_m"]
     maps = terrain_maps(hm, pc["terrain"], stride_px=5, headings=16)
-    cut = planner.inside_walk(maps, hm.bounds, margin)
-    xmin, xmax, ymin, ymax = hm.bounds
+    cut = planner.inside_walk(maps, hm, margin)
     assert np.isnan(cut.probs[:, 0]).all() and np.isnan(cut.probs[:, :, -1]).all()
     assert np.array_equal(cut.probs[:, 20, 20], maps.probs[:, 20, 20])  # inside: as it was
-    assert planner.inside_walk(None, hm.bounds, margin) is None
+    assert planner.inside_walk(None, hm, margin) is None
+
+    ymin = hm.bounds[2]
 
     def plan(m, y):
         return plan_path(build_lattice(m, pc), (0.0, ymin + y, 0.0), (4.0, ymin + y), pc)
 
     def closest_to_edge(res):
         w = np.array(res.waypoints)
-        return np.minimum.reduce(
-            [w[:, 0] - xmin, xmax - w[:, 0], w[:, 1] - ymin, ymax - w[:, 1]]
-        ).min()
+        return hm.distance_to_edge(w[:, 0], w[:, 1]).min()
 
     near = plan(maps, 0.55)  # uncut: a path 0.55 m from the edge, a walk's end nearby
     assert near.status == "path" and closest_to_edge(near) < margin + pc["clearance_m"]

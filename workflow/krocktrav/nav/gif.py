@@ -63,7 +63,7 @@ def render_trial(
     if METHODS.get(plans["method"], (None, False))[1] and maps_npy and maps_info:
         tuning = read_json(tuning_path) if tuning_path else None
         maps = oriented_maps.load(maps_npy, maps_info)
-        maps = planning.inside_walk(maps, hm.bounds, cfg["simulation"]["edge_margin_m"])
+        maps = planning.inside_walk(maps, hm, cfg["simulation"]["edge_margin_m"])
         planner = planning.planner_for(cfg, maps_kind(plans["method"]), maps, tuning)
         replan = walk.replanner(planner, pr, [])
     path = np.array(pr["waypoints"])[:, :2]

@@ -61,7 +61,7 @@ def run(
             "was given (plan/tuning.json, made on the training maps)"
         )
     sim = Simulator(cfg, Heightmap.load(heightmap))
-    maps = planning.inside_walk(maps, sim.hm.bounds, cfg["simulation"]["edge_margin_m"])
+    maps = planning.inside_walk(maps, sim.hm, cfg["simulation"]["edge_margin_m"])
     plans, trials = [], []
     with atomic_path(out_mcap) as tmp:
         runlog = RunLog(tmp)

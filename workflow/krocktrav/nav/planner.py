@@ -31,6 +31,7 @@ from krocktrav.nav.lattice import (
 from krocktrav.nav.methods import maps_kind
 from krocktrav.use import oriented_maps
 from krocktrav.use.oriented_maps import OrientedMaps
+from krocktrav.world.heightmap import Heightmap
 
 log = logging.getLogger(__name__)
 
@@ -144,17 +145,15 @@ def method_maps(command: str, method: str, npy: str | None, sidecar: str | None)
     return kind, oriented_maps.load(npy, sidecar)
 
 
-def inside_walk(maps: OrientedMaps | None, bounds: tuple, margin_m: float):
-    """The maps with every grid point closer than `margin_m` to the map's `bounds`
-    (xmin, xmax, ymin, ymax) unknown. A walk ends there (`left_map`,
-    simulation.edge_margin_m), so no method may plan there: the terrain cost is known to
-    half its footprint from the edge, the network's maps only where the patch fits, and
-    without this the terrain cost's plans ran along the edge and off the map."""
+def inside_walk(maps: OrientedMaps | None, hm: Heightmap, margin_m: float):
+    """The maps with every grid point closer than `margin_m` to the heightmap's edge
+    unknown. A walk ends there (`left_map`, simulation.edge_margin_m), so no method may
+    plan there: the terrain cost is known to half its footprint from the edge, the
+    network's maps only where the patch fits, and without this the terrain cost's plans
+    ran along the edge and off the map."""
     if maps is None:
         return None
-    xmin, xmax, ymin, ymax = bounds
-    x, y = np.meshgrid(maps.xs, maps.ys)
-    near = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y]) < margin_m
+    near = hm.distance_to_edge(*np.meshgrid(maps.xs, maps.ys)) < margin_m
     return replace(maps, probs=np.where(near[None], np.nan, maps.probs)) if near.any() else maps
 
 
